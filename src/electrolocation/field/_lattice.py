@@ -1,0 +1,248 @@
+"""Numerical kernel: potentials of families of image charges on lines parallel to y.
+
+Planar method-of-images problems (a wall, a tunnel) produce images of every electrode at the same
+x and at ``y' = σ·y + o + P·l`` for integer ``l`` (σ = ±1 for direct/mirrored copies, ``o`` an
+offset, ``P`` the period), each family with one sign. This module sums such families at the
+receptor positions.
+
+The sum over ``l`` converges slowly (the image multipoles are neutral quadrupoles, so terms decay
+like ``l⁻³`` and, for insulating walls, do not alternate). It is evaluated as a direct sum over
+``|l| ≤ L`` plus the tail ``|l| > L`` in closed form by the midpoint Euler–Maclaurin formula::
+
+    Σ_{l>L} g(l) = ∫_{L+½}^∞ g dt + g'(T)/24 − 7 g'''(T)/5760 + 31 g⁽⁵⁾(T)/967680 + …,  T = L + ½
+
+with ``∫ h(c + P t) dt`` known exactly (a logarithm; the sum over the neutral charge set is
+finite). ``L`` grows until the magnitude of the last correction term is below the requested
+relative tolerance of the image; it is a conservative estimate of the remaining error.
+
+Why numba: each pose needs a few thousand receptor–image-charge distances; in NumPy the
+temporaries of shape (poses, m, m+1, images) cost more in memory traffic than the arithmetic,
+and the per-pose adaptive choice of ``L`` would not vectorise. The kernel's pure-Python form
+(``.py_func``) is the reference loop of the benchmark.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["image_family_sums"]
+
+# Euler-Maclaurin midpoint coefficients.
+_EM1 = 1.0 / 24.0
+_EM3 = 7.0 / 5760.0
+_EM5 = 31.0 / 967680.0
+# Reassociation and contraction only: lets LLVM vectorise the reductions over charges; no
+# assumptions about NaN or infinities (inputs are validated before they get here).
+_FAST = {"reassoc", "contract", "arcp"}
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True, inline="always")
+def _fifth_derivative(u, rho2, inv11):
+    """d⁵/du⁵ of (ρ² + u²)^(-1/2), given ``inv11 = (ρ² + u²)^(-11/2)``."""
+    u2 = u * u
+    return (-225.0 * u * rho2 * rho2 + 600.0 * u2 * u * rho2 - 120.0 * u2 * u2 * u) * inv11
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _side_tail(px, py, cx, cy, q, mirror, offset, period, start, flip, sign, out, errs):
+    """Add one side's tail (l > L, or l < −L when ``flip`` is −1) of one family.
+
+    ``out`` and ``errs`` have shape (m,); ``start`` is T = L + ½.
+    """
+    m = px.shape[0]
+    nq = q.shape[0]
+    shift = period * start
+    p2 = period * period
+    p3 = p2 * period
+    p5 = p3 * p2
+    common = q[nq - 1]
+    for k in range(m):
+        # Σ q_j ln w_j: charges sharing the last charge's strength (the receptors' returns) are
+        # combined into one logarithm of a product, which is where most of the time went
+        integral = 0.0
+        product = 1.0
+        d1 = 0.0
+        d3 = 0.0
+        d5 = 0.0
+        for j in range(nq):
+            dx = cx[j] - px[k]
+            rho2 = dx * dx
+            c = mirror * cy[j] + offset - py[k]
+            u = flip * c + shift
+            s = rho2 + u * u
+            root = math.sqrt(s)
+            if q[j] == common:
+                product *= u + root
+            else:
+                integral += q[j] * math.log(u + root)
+            inv = 1.0 / root
+            inv2 = inv * inv
+            inv3 = inv2 * inv
+            inv7 = inv3 * inv3 * inv
+            inv11 = inv7 * inv3 * inv
+            u2 = u * u
+            d1 += q[j] * (-u * inv3)
+            d3 += q[j] * (9.0 * u * rho2 - 6.0 * u2 * u) * inv7
+            d5 += q[j] * _fifth_derivative(u, rho2, inv11)
+        integral += common * math.log(product)
+        last = _EM5 * p5 * d5
+        out[k] += sign * (-integral / period + _EM1 * period * d1 - _EM3 * p3 * d3 + last)
+        errs[k] += abs(last)
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _side_error(px, py, cx, cy, q, mirror, offset, period, start, flip):
+    """Largest magnitude over receptors of the last Euler-Maclaurin term of one side's tail.
+
+    The cheap first pass of the adaptive choice of ``L`` (no logarithms).
+    """
+    m = px.shape[0]
+    nq = q.shape[0]
+    shift = period * start
+    p5 = period**5
+    worst = 0.0
+    for k in range(m):
+        d5 = 0.0
+        for j in range(nq):
+            dx = cx[j] - px[k]
+            rho2 = dx * dx
+            u = flip * (mirror * cy[j] + offset - py[k]) + shift
+            inv = 1.0 / math.sqrt(rho2 + u * u)
+            inv2 = inv * inv
+            inv11 = inv2 * inv2 * inv2 * inv2 * inv2 * inv
+            d5 += q[j] * _fifth_derivative(u, rho2, inv11)
+        worst = max(worst, abs(_EM5 * p5 * d5))
+    return worst
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _copy_sum(px, py, cx, cy, q, mirror, offset, sign, out):
+    """Add the potential of one image copy (all charges) at every receptor."""
+    m = px.shape[0]
+    nq = q.shape[0]
+    for k in range(m):
+        acc = 0.0
+        for j in range(nq):
+            dx = cx[j] - px[k]
+            dy = mirror * cy[j] + offset - py[k]
+            acc += q[j] / math.sqrt(dx * dx + dy * dy)
+        out[k] += sign * acc
+
+
+@numba.njit(cache=True, parallel=True, nogil=True)
+def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_terms, fixed_terms):
+    """Sum image families at the receptors for a batch of poses.
+
+    Parameters
+    ----------
+    receptors : ndarray, shape (N, m, 2)
+        Evaluation points (receptor positions), metres.
+    charges : ndarray, shape (N, J, 2)
+        Positions of the real charges (electrodes), metres.
+    q : ndarray, shape (J,)
+        Charge strengths (electrode currents).
+    families : ndarray, shape (F, 5)
+        Rows ``[mirror, offset, period, sign, skip_zero]``. ``period == 0`` means a single copy
+        (``l = 0`` only); ``skip_zero == 1`` omits ``l = 0`` (the real charges themselves).
+    rtol : float
+        Relative tolerance on the image (max-norm over receptors) for the adaptive ``L``.
+    min_terms, max_terms : int
+        Bounds on ``L`` (number of direct terms per side).
+    fixed_terms : int
+        If ≥ 0, use exactly this ``L`` and skip the adaptive test.
+
+    Returns
+    -------
+    image : ndarray, shape (N, m)
+        ``Σ sign · q / distance`` (multiply by ``1/(4πσ)`` for volts).
+    terms : ndarray of int64, shape (N,)
+        ``L`` used per pose.
+    error : ndarray, shape (N,)
+        Estimated relative truncation error per pose (max-norm).
+    """
+    n_poses = receptors.shape[0]
+    m = receptors.shape[1]
+    n_fam = families.shape[0]
+    image = np.zeros((n_poses, m))
+    terms = np.zeros(n_poses, dtype=np.int64)
+    error = np.zeros(n_poses)
+    lattice = False
+    for f in range(n_fam):
+        if families[f, 2] > 0.0:
+            lattice = True
+    for n in numba.prange(n_poses):
+        px = receptors[n, :, 0]
+        py = receptors[n, :, 1]
+        cx = charges[n, :, 0]
+        cy = charges[n, :, 1]
+        near = np.zeros(m)
+        tail = np.zeros(m)
+        errs = np.zeros(m)
+        for f in range(n_fam):
+            if families[f, 4] == 0.0:
+                _copy_sum(px, py, cx, cy, q, families[f, 0], families[f, 1], families[f, 3], near)
+        if not lattice:
+            image[n, :] = near
+            continue
+        top = max_terms if fixed_terms < 0 else fixed_terms
+        # order 1 first: it holds the image across the second wall, which sets the image scale
+        big_l = 1
+        for f in range(n_fam):
+            period = families[f, 2]
+            if period > 0.0:
+                for side in (1.0, -1.0):
+                    _copy_sum(px, py, cx, cy, q, families[f, 0], families[f, 1] + side * period,
+                              families[f, 3], near)
+        target = top
+        if fixed_terms < 0:
+            # Cheap first pass at L = min_terms: the size of the last Euler-Maclaurin term
+            # (which scales like T**-8 for neutral quadrupolar image multipoles) predicts the
+            # order that meets the tolerance. The image scale is taken from orders |l| <= 1.
+            probe = 0.0
+            for f in range(n_fam):
+                period = families[f, 2]
+                if period > 0.0:
+                    for side in (1.0, -1.0):
+                        probe += _side_error(px, py, cx, cy, q, families[f, 0], families[f, 1],
+                                             period, min_terms + 0.5, side)
+            scale0 = 0.0
+            for k in range(m):
+                scale0 = max(scale0, abs(near[k]))
+            target = min_terms
+            if probe > rtol * scale0:
+                ratio = (probe / (rtol * scale0)) ** 0.125
+                target = max(min_terms, math.ceil((min_terms + 0.5) * ratio - 0.5))
+            target = min(top, target)
+        while True:
+            while big_l < target:
+                big_l += 1
+                for f in range(n_fam):
+                    period = families[f, 2]
+                    if period > 0.0:
+                        for side in (1.0, -1.0):
+                            _copy_sum(px, py, cx, cy, q, families[f, 0],
+                                      families[f, 1] + side * period * big_l, families[f, 3], near)
+            tail[:] = 0.0
+            errs[:] = 0.0
+            for f in range(n_fam):
+                period = families[f, 2]
+                if period > 0.0:
+                    for side in (1.0, -1.0):
+                        _side_tail(px, py, cx, cy, q, families[f, 0], families[f, 1], period,
+                                   big_l + 0.5, side, families[f, 3], tail, errs)
+            scale = 0.0
+            worst = 0.0
+            for k in range(m):
+                scale = max(scale, abs(near[k] + tail[k]))
+                worst = max(worst, errs[k])
+            if fixed_terms >= 0 or worst <= rtol * scale or big_l >= top:
+                break
+            target = big_l + 1
+        for k in range(m):
+            image[n, k] = near[k] + tail[k]
+        terms[n] = big_l
+        error[n] = worst / scale if scale > 0.0 else 0.0
+    return image, terms, error
