@@ -20,7 +20,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 
 ## demo: set up and run the main job
 demo: $(VENV)/.installed
-	$(BIN)/electrolocation figures ch2 --out $(OUT)/figures
+	$(BIN)/electrolocation run tunnel --out $(OUT)
 
 ## test: set up with the test extras and run lint and the whole suite
 test: $(VENV)/.installed-test

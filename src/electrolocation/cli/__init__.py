@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import ElectrolocationError
-from . import figures, image
+from . import design, figures, image, run
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (image, figures)
+_COMMANDS = (run, design, image, figures)
 
 
 def build_parser() -> argparse.ArgumentParser:

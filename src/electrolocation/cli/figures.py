@@ -9,7 +9,7 @@ import numpy as np
 
 __all__ = ["register"]
 
-_SETS = ("ch2",)
+_SETS = ("ch2", "ch3")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,11 +54,45 @@ def _ch2(out: Path) -> list[Path]:
     return [save(wall, out / "fig2_5_wall.png"), save(tunnel, out / "fig2_7_tunnel.png")]
 
 
+def _ch3(out: Path) -> list[Path]:
+    from ..assembly import assemble
+    from ..field.analytic import Tunnel
+    from ..plots._style import save
+    from ..plots.ch3 import extraction_figure
+    from ..plots.navigation import composite_figure
+    from ..scenario import load_scenario
+    from ..sensor import RingSensor
+    from ..wfi import design
+
+    sensor = RingSensor()
+    tunnel = Tunnel(0.15)
+    written = [
+        save(extraction_figure(design(tunnel, sensor, (0.0, 0.0, 0.0)),
+                               "Figure 3.1 — state-extraction functions, 0.30 m conducting "
+                               "tunnel, 4 harmonics"), out / "fig3_1_extraction.png"),
+        save(extraction_figure(design(tunnel, sensor, (0.0, 0.0, 0.0), rectify=True),
+                               "Figure 3.7 — extraction functions for absolute-valued images "
+                               "(mixed conductivity, §3.6.2)"), out / "fig3_7_extraction_abs.png"),
+    ]
+    for name, figure_name, rates in (("tunnel", "fig3_4_tunnel", False),
+                                     ("arena", "fig3_5_arena", True)):
+        scenario = load_scenario(name)
+        assembly = assemble(scenario)
+        trajectories = assembly.loop.simulate(
+            scenario.simulation.initial_poses, scenario.simulation.duration
+        )
+        label = "Figure 3.4 — centering in a straight tunnel" if name == "tunnel" else (
+            "Figure 3.5 — wall following in a circular arena")
+        written.append(save(composite_figure(trajectories, assembly.model, assembly.reference,
+                                             rates=rates, title=label), out / f"{figure_name}.png"))
+    return written
+
+
 def run(args: argparse.Namespace) -> int:
     from .._validation import check_choice
 
     which = check_choice("set", args.set, _SETS)
-    written = {"ch2": _ch2}[which](args.out)
+    written = {"ch2": _ch2, "ch3": _ch3}[which](args.out)
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -1,0 +1,178 @@
+"""Static output feedback ``u = K_y ŷ + K_θ θ̂`` for the linearised unicycle (§3.3, Eq. 3.6–3.10).
+
+The relative states obey ``ẏ = U θ``, ``θ̇ = u`` (Eq. 3.7), so with exact estimates the closed
+loop is ``[[0, U], [K_y, K_θ]]`` (Eq. 3.10) with characteristic polynomial
+``s² − K_θ s − U K_y``. In SI units (m, rad, s) gains follow from the desired poles:
+``K_θ = p₁ + p₂`` (1/s) and ``K_y = −p₁ p₂ / U`` (rad/(m·s)). The text's gains (``K_y = −20``,
+``K_θ = −40``) were chosen in inches and in/s and are not portable (PHYSICS.md §6).
+
+System objects (plant, closed loop, poles) come from python-control.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+import control
+
+from .._validation import check_nonnegative, check_positive
+from ..errors import ParameterError, StabilityWarning
+
+__all__ = [
+    "Gains",
+    "StaticFeedback",
+    "closed_loop",
+    "closed_loop_matrix",
+    "gains_from_poles",
+    "insulating_gains",
+    "plant",
+    "real_root_gains",
+]
+
+
+def _real(parameter: str, value: object) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(parameter, value, "must be a real number") from None
+    if not np.isfinite(number):
+        raise ParameterError(parameter, value, "must be finite")
+    return number
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Feedback gains.
+
+    Parameters
+    ----------
+    k_y : float
+        Lateral gain ``K_y`` in rad/(m·s).
+    k_theta : float
+        Heading gain ``K_θ`` in 1/s.
+    """
+
+    k_y: float
+    k_theta: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k_y", _real("k_y", self.k_y))
+        object.__setattr__(self, "k_theta", _real("k_theta", self.k_theta))
+
+    def as_array(self) -> np.ndarray:
+        """``[K_y, K_θ]``, shape ``(2,)``."""
+        return np.array([self.k_y, self.k_theta])
+
+
+def plant(speed: float) -> control.StateSpace:
+    """The linearised unicycle of Eq. 3.7–3.8: states ``(y, θ)``, input ``u``, outputs ``q``."""
+    speed = check_positive("speed", speed)
+    return control.ss([[0.0, speed], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))
+
+
+def closed_loop(speed: float, gains: Gains, *, curvature: float = 0.0) -> control.StateSpace:
+    """Closed loop with exact state feedback, ``u = K q`` (positive feedback of the states).
+
+    ``curvature`` (1/m) adds the term of following a circle of radius ``1/curvature`` with the
+    feed-forward turn rate ``U·curvature``: ``θ̇ = u − U κ² y`` to first order.
+    """
+    system = plant(speed)
+    if curvature:
+        system = control.ss(
+            system.A + np.array([[0.0, 0.0], [-speed * curvature**2, 0.0]]),
+            system.B, system.C, system.D,
+        )
+    return control.feedback(system, control.ss([], [], [], [gains.as_array()]), sign=1)
+
+
+def closed_loop_matrix(speed: float, gains: Gains) -> np.ndarray:
+    """The matrix of Eq. 3.10, ``[[0, U], [K_y, K_θ]]``."""
+    return np.asarray(closed_loop(speed, gains).A)
+
+
+def gains_from_poles(speed: float, poles: tuple[complex, complex]) -> Gains:
+    """Gains placing the closed-loop poles at ``poles`` (a real pair or a conjugate pair)."""
+    speed = check_positive("speed", speed)
+    p1, p2 = (complex(p) for p in poles)
+    if abs((p1 + p2).imag) > 1e-12 * (abs(p1) + abs(p2)) or abs((p1 * p2).imag) > 1e-12 * abs(
+        p1 * p2
+    ):
+        raise ParameterError("poles", poles, "must be real or a complex-conjugate pair")
+    return Gains(k_y=-(p1 * p2).real / speed, k_theta=(p1 + p2).real)
+
+
+def real_root_gains(speed: float, k_theta: float) -> Gains:
+    """The text's rule ``K_y = −K_θ² / (4U)``: a double real pole at ``K_θ / 2`` (§3.3.1)."""
+    speed = check_positive("speed", speed)
+    k_theta = _real("k_theta", k_theta)
+    if k_theta >= 0.0:
+        raise ParameterError("k_theta", k_theta, "must be negative for a stable double pole")
+    return Gains(k_y=-(k_theta**2) / (4.0 * speed), k_theta=k_theta)
+
+
+def insulating_gains(gains: Gains, magnitude: float = 2.0) -> Gains:
+    """Gains for an all-insulating environment with estimators designed for conductors (§3.6.1).
+
+    Insulating objects give images of opposite sign and about half the magnitude, so the
+    conductor-designed estimates come out negated and smaller; negating the gains and scaling
+    them by ``magnitude`` restores the sign and strength of the command.
+    """
+    magnitude = check_positive("magnitude", magnitude)
+    return Gains(k_y=-magnitude * gains.k_y, k_theta=-magnitude * gains.k_theta)
+
+
+@dataclass(frozen=True)
+class StaticFeedback:
+    """The controller ``u = K_y ŷ + K_θ θ̂ + u_ff`` (Eq. 3.9 plus an optional feed-forward).
+
+    Parameters
+    ----------
+    gains : Gains
+    feedforward : float, default 0
+        Constant turn rate (rad/s) added to the command, e.g. ``U/r`` for following a circle
+        of radius ``r`` counter-clockwise.
+    integral : float, default 0
+        Optional integral gain on ``ŷ`` (rad/(m·s²)); kept by :class:`~electrolocation.navigate`
+        as a state per trajectory. Zero disables it.
+    """
+
+    gains: Gains
+    feedforward: float = 0.0
+    integral: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "feedforward", _real("feedforward", self.feedforward))
+        object.__setattr__(self, "integral", _real("integral", self.integral))
+
+    def command(
+        self, estimates: np.ndarray, integral_state: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Turn-rate command (rad/s) for estimates ``(..., 2)``; returns ``(...)``."""
+        estimates = np.asarray(estimates, dtype=float)
+        u = estimates @ self.gains.as_array() + self.feedforward
+        if self.integral and integral_state is not None:
+            u = u + self.integral * integral_state
+        return u
+
+    def poles(self, speed: float) -> np.ndarray:
+        """Closed-loop poles with exact estimates (1/s)."""
+        return np.asarray(closed_loop(speed, self.gains).poles())
+
+    def check_stability(self, speed: float, *, strict: bool = False) -> np.ndarray:
+        """Poles of the nominal loop; warn (or raise if ``strict``) when any has Re ≥ 0."""
+        check_nonnegative("speed", speed)
+        poles = self.poles(speed)
+        if np.any(poles.real >= 0.0):
+            text = ", ".join(f"{p:.3g}" for p in poles)
+            message = (
+                f"gains K_y={self.gains.k_y:g}, K_theta={self.gains.k_theta:g} make the nominal "
+                f"loop unstable at U={speed:g} m/s (poles {text}); stable gains need "
+                "K_theta < 0 and K_y < 0"
+            )
+            if strict:
+                raise ParameterError("gains", (self.gains.k_y, self.gains.k_theta), message)
+            warnings.warn(message, StabilityWarning, stacklevel=2)
+        return poles

@@ -1,0 +1,275 @@
+"""Scenarios: TOML files validated into typed models.
+
+A scenario names an environment, the sensor, the vehicle, the desired steady state, the
+estimator and controller design, and the simulation (duration, control period, initial
+conditions). Unknown keys are rejected with the nearest valid key suggested; every error names
+the file, the dotted key and the value. Values can be overridden with ``section.key=value``
+strings (the CLI's ``--set``), parsed as TOML values.
+
+Built-in scenarios live in ``electrolocation/scenarios/*.toml`` and are found by name.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from ._validation import closest
+from .errors import ConfigError, UnknownNameError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "Scenario",
+    "apply_overrides",
+    "builtin_scenarios",
+    "dump_scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Boundary = Literal["conductor", "insulator"]
+
+
+class WallEnvironment(_Section):
+    """A plane wall on ``y = 0`` (the sensor at ``y > 0``)."""
+
+    model: Literal["wall"]
+    boundary: Boundary = "conductor"
+
+
+class TunnelEnvironment(_Section):
+    """A straight tunnel with walls at ``y = ±half_width``."""
+
+    model: Literal["tunnel"]
+    half_width: float = Field(0.15, gt=0, description="m")
+    boundary: Boundary = "conductor"
+    upper: Boundary | None = None
+    lower: Boundary | None = None
+    rtol: float = Field(1e-6, gt=0, lt=1)
+
+
+class ArenaEnvironment(_Section):
+    """A spherical arena of ``radius`` centred at the origin."""
+
+    model: Literal["arena"]
+    radius: float = Field(0.5, gt=0, description="m")
+    boundary: Boundary = "conductor"
+
+
+Environment = Annotated[
+    WallEnvironment | TunnelEnvironment | ArenaEnvironment, Field(discriminator="model")
+]
+
+
+class SensorSection(_Section):
+    receptors: int = Field(16, ge=3)
+    radius: float = Field(0.0375, gt=0, description="m")
+    current: float = Field(1e-3, gt=0, description="A")
+
+
+class VehicleSection(_Section):
+    speed: float = Field(0.15, gt=0, description="m/s")
+    turn_rate_limit: float = Field(math.pi / 2, gt=0, description="rad/s")
+
+
+class ReferenceSection(_Section):
+    """The desired steady state: a line (tunnel centre) or a circle (wall following)."""
+
+    kind: Literal["line", "circle"] = "line"
+    y0: float = Field(0.0, description="line: lateral position, m")
+    heading: float = Field(0.0, description="line: direction, rad")
+    radius_fraction: float | None = Field(
+        None, gt=0, lt=1, description="circle: radius as a fraction of the arena radius"
+    )
+    radius: float | None = Field(None, gt=0, description="circle: radius, m")
+    direction: Literal["ccw", "cw"] = "ccw"
+
+
+class EstimatorSection(_Section):
+    extraction: Literal["designed", "sinusoidal", "mixed"] = "designed"
+    harmonics: int = Field(4, ge=1)
+    rectify: bool | None = Field(None, description="default: true for 'mixed', else false")
+    lateral_step: float = Field(1e-3, gt=0, description="m")
+    heading_step: float = Field(1e-2, gt=0, description="rad")
+
+
+class ControllerSection(_Section):
+    """Gains from a double pole (the text's real-root rule), a pole pair, or given directly."""
+
+    double_pole: float | None = Field(None, lt=0, description="1/s")
+    poles: tuple[float, float] | None = Field(None, description="1/s, both negative")
+    k_y: float | None = Field(None, description="rad/(m s)")
+    k_theta: float | None = Field(None, description="1/s")
+    feedforward: bool = Field(True, description="add U/r on a circular reference")
+    integral: float = Field(0.0, description="integral gain on y-hat, rad/(m s^2)")
+    environment: Literal["conductive", "insulating"] = Field(
+        "conductive", description="insulating: negate and scale the gains (§3.6.1)"
+    )
+    insulating_scale: float = Field(2.0, gt=0)
+    strict: bool = Field(False, description="error (not warning) on unstable gains")
+
+    @field_validator("poles")
+    @classmethod
+    def _negative_poles(cls, value: tuple[float, float] | None) -> tuple[float, float] | None:
+        if value is not None and any(p >= 0 for p in value):
+            raise ValueError("poles must both be negative")
+        return value
+
+
+class SimulationSection(_Section):
+    duration: float = Field(20.0, gt=0, description="s")
+    control_period: float = Field(0.05, gt=0, description="s")
+    initial_poses: list[tuple[float, float, float]] = Field(min_length=1)
+    seed: int = Field(0, ge=0, description="recorded with every result")
+
+
+class Scenario(_Section):
+    """A complete, validated scenario."""
+
+    name: str
+    description: str = ""
+    source: str = Field("", description="where in the dissertation it comes from")
+    environment: Environment
+    sensor: SensorSection = SensorSection()
+    vehicle: VehicleSection = VehicleSection()
+    reference: ReferenceSection = ReferenceSection()
+    estimator: EstimatorSection = EstimatorSection()
+    controller: ControllerSection = ControllerSection()
+    simulation: SimulationSection
+
+
+def _model_for(path: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model that owns the key at ``path`` (for suggestions)."""
+    model: Any = Scenario
+    for part in path[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part) if isinstance(model, type) else None
+        if field is None:
+            return model if isinstance(model, type) else None
+        annotation = field.annotation
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
+        else:
+            return None
+    return model
+
+
+def _convert(error: ValidationError, source: str, data: dict) -> ConfigError:
+    first = error.errors()[0]
+    location = tuple(first["loc"])
+    # discriminated unions put the variant's tag in the path: drop it
+    location = tuple(part for part in location if part not in ("wall", "tunnel", "arena"))
+    key = ".".join(str(part) for part in location)
+    if first["type"] == "extra_forbidden":
+        owner = _model_for(location)
+        if location[:1] == ("environment",):
+            model_name = data.get("environment", {}).get("model")
+            owner = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
+                     "arena": ArenaEnvironment}.get(model_name, owner)
+        valid = sorted(owner.model_fields) if owner is not None else []
+        suggestion = closest(str(location[-1]), valid)
+        hint = f"; did you mean {suggestion!r}?" if suggestion else ""
+        return ConfigError(source, key, f"unknown key (valid: {', '.join(valid)}){hint}")
+    if first["type"] == "union_tag_invalid":
+        tag = first.get("input", {}).get("model") if isinstance(first.get("input"), dict) else None
+        models = ["wall", "tunnel", "arena"]
+        suggestion = closest(str(tag), models)
+        hint = f"; did you mean {suggestion!r}?" if suggestion else ""
+        return ConfigError(
+            source, "environment.model", f"unknown model {tag!r} (valid: {models}){hint}"
+        )
+    value = first.get("input")
+    shown = "" if isinstance(value, dict) else f" (got {value!r})"
+    return ConfigError(source, key, f"{first['msg']}{shown}")
+
+
+def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
+    """Validate a scenario given as a dictionary (the parsed TOML)."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as error:
+        raise _convert(error, source, data) from None
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
+    """Return a copy of ``data`` with ``section.key=value`` overrides applied (TOML values)."""
+    import copy
+
+    result = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(source, item, "expected section.key=value")
+        path, text = item.split("=", 1)
+        keys = [part.strip() for part in path.split(".") if part.strip()]
+        if not keys:
+            raise ConfigError(source, item, "expected section.key=value")
+        target = result
+        for key in keys[:-1]:
+            node = target.setdefault(key, {})
+            if not isinstance(node, dict):
+                raise ConfigError(source, path, f"{key!r} is not a section")
+            target = node
+        target[keys[-1]] = _parse_value(text.strip())
+    return result
+
+
+def builtin_scenarios() -> list[str]:
+    """Names of the shipped scenarios."""
+    folder = resources.files("electrolocation") / "scenarios"
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _read(name_or_path: str | Path) -> tuple[dict, str]:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ConfigError(str(path), "", "no such scenario file")
+        text, source = path.read_text(encoding="utf-8"), str(path)
+    else:
+        names = builtin_scenarios()
+        if str(name_or_path) not in names:
+            raise UnknownNameError("scenario", str(name_or_path), names,
+                                   closest(str(name_or_path), names))
+        resource = resources.files("electrolocation") / "scenarios" / f"{name_or_path}.toml"
+        text, source = resource.read_text(encoding="utf-8"), f"scenario '{name_or_path}'"
+    try:
+        return tomllib.loads(text), source
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(source, "", f"not valid TOML: {error}") from None
+
+
+def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path, with optional overrides."""
+    data, source = _read(name_or_path)
+    if overrides:
+        data = apply_overrides(data, overrides)
+        source = f"{source} (with --set {' '.join(overrides)})"
+    return parse_scenario(data, source)
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The resolved scenario as TOML text (defaults filled in; loadable again)."""
+    return tomli_w.dumps(scenario.model_dump(mode="json", exclude_none=True))
