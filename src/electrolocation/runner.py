@@ -27,7 +27,14 @@ from .navigate.engine import Trajectories
 from .navigate.metrics import trajectory_metrics
 from .scenario import Scenario, dump_scenario
 
-__all__ = ["RunResult", "run_scenario", "summary_table", "trajectories_dataset"]
+__all__ = [
+    "RunResult",
+    "build_summary",
+    "metrics_with_convergence",
+    "run_scenario",
+    "summary_table",
+    "trajectories_dataset",
+]
 
 LATERAL_TOLERANCE = 5e-3
 HEADING_TOLERANCE = np.radians(2.0)
@@ -67,7 +74,7 @@ def trajectories_dataset(trajectories: Trajectories, attrs: dict) -> xr.Dataset:
     )
 
 
-def _metrics(trajectories: Trajectories) -> list[dict]:
+def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
     rows = trajectory_metrics(
         trajectories, lateral_tolerance=LATERAL_TOLERANCE, heading_tolerance=HEADING_TOLERANCE
     )
@@ -80,7 +87,7 @@ def _metrics(trajectories: Trajectories) -> list[dict]:
     return rows
 
 
-def _summary(scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float) -> dict:
+def build_summary(scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float) -> dict:
     design = assembly.design
     gains = assembly.controller.gains
     return {
@@ -132,8 +139,8 @@ def run_scenario(scenario: Scenario, out: Path, *, progress: bool = True,
         progress=progress, description=scenario.name,
     )
     seconds = time.perf_counter() - start
-    rows = _metrics(trajectories)
-    summary = _summary(scenario, assembly, rows, seconds)
+    rows = metrics_with_convergence(trajectories)
+    summary = build_summary(scenario, assembly, rows, seconds)
     attrs = {"scenario": scenario.name, "seed": scenario.simulation.seed,
              "electrolocation_version": __version__, "created": summary["created"]}
     trajectories_dataset(trajectories, attrs).to_netcdf(out / "trajectories.nc")
