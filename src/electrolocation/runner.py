@@ -75,6 +75,7 @@ def trajectories_dataset(trajectories: Trajectories, attrs: dict) -> xr.Dataset:
 
 
 def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
+    """Per-trajectory metrics plus ``converged`` (final errors within the tolerances)."""
     rows = trajectory_metrics(
         trajectories, lateral_tolerance=LATERAL_TOLERANCE, heading_tolerance=HEADING_TOLERANCE
     )
@@ -87,7 +88,10 @@ def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
     return rows
 
 
-def build_summary(scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float) -> dict:
+def build_summary(
+    scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float
+) -> dict:
+    """The ``summary.json`` payload of a run (see the module notes)."""
     design = assembly.design
     gains = assembly.controller.gains
     return {
