@@ -47,10 +47,12 @@ def _fifth_derivative(u, rho2, inv11):
 
 
 @numba.njit(cache=True, fastmath=_FAST, nogil=True)
-def _side_tail(px, py, cx, cy, q, mirror, offset, period, start, flip, sign, out, errs):
+def _side_tail(px, py, cx, cy, q, mirror, offset, period, start, flip, sign, out, errs, work):
     """Add one side's tail (l > L, or l < −L when ``flip`` is −1) of one family.
 
-    ``out`` and ``errs`` have shape (m,); ``start`` is T = L + ½.
+    ``out``, ``errs`` have shape (m,); ``work`` is scratch of shape (5, m); ``start`` is
+    T = L + ½. Loops run over charges outside and receptors inside, so that the inner loop
+    vectorises.
     """
     m = px.shape[0]
     nq = q.shape[0]
@@ -59,62 +61,70 @@ def _side_tail(px, py, cx, cy, q, mirror, offset, period, start, flip, sign, out
     p3 = p2 * period
     p5 = p3 * p2
     common = q[nq - 1]
-    for k in range(m):
-        # Σ q_j ln w_j: charges sharing the last charge's strength (the receptors' returns) are
-        # combined into one logarithm of a product, which is where most of the time went
-        integral = 0.0
-        product = 1.0
-        d1 = 0.0
-        d3 = 0.0
-        d5 = 0.0
-        for j in range(nq):
+    integral = work[0]
+    product = work[1]
+    d1 = work[2]
+    d3 = work[3]
+    d5 = work[4]
+    integral[:] = 0.0
+    product[:] = 1.0
+    d1[:] = 0.0
+    d3[:] = 0.0
+    d5[:] = 0.0
+    for j in range(nq):
+        qj = q[j]
+        shared = qj == common
+        for k in range(m):
             dx = cx[j] - px[k]
             rho2 = dx * dx
-            c = mirror * cy[j] + offset - py[k]
-            u = flip * c + shift
-            s = rho2 + u * u
-            root = math.sqrt(s)
-            if q[j] == common:
-                product *= u + root
+            u = flip * (mirror * cy[j] + offset - py[k]) + shift
+            root = math.sqrt(rho2 + u * u)
+            # Σ q_j ln w_j: the charges sharing the last charge's strength (the receptors'
+            # returns) go into one logarithm of a product; logarithms dominated the time
+            if shared:
+                product[k] *= u + root
             else:
-                integral += q[j] * math.log(u + root)
+                integral[k] += qj * math.log(u + root)
             inv = 1.0 / root
             inv2 = inv * inv
             inv3 = inv2 * inv
             inv7 = inv3 * inv3 * inv
             inv11 = inv7 * inv3 * inv
             u2 = u * u
-            d1 += q[j] * (-u * inv3)
-            d3 += q[j] * (9.0 * u * rho2 - 6.0 * u2 * u) * inv7
-            d5 += q[j] * _fifth_derivative(u, rho2, inv11)
-        integral += common * math.log(product)
-        last = _EM5 * p5 * d5
-        out[k] += sign * (-integral / period + _EM1 * period * d1 - _EM3 * p3 * d3 + last)
+            d1[k] += qj * (-u * inv3)
+            d3[k] += qj * (9.0 * u * rho2 - 6.0 * u2 * u) * inv7
+            d5[k] += qj * _fifth_derivative(u, rho2, inv11)
+    for k in range(m):
+        total = integral[k] + common * math.log(product[k])
+        last = _EM5 * p5 * d5[k]
+        out[k] += sign * (-total / period + _EM1 * period * d1[k] - _EM3 * p3 * d3[k] + last)
         errs[k] += abs(last)
 
 
 @numba.njit(cache=True, fastmath=_FAST, nogil=True)
-def _side_error(px, py, cx, cy, q, mirror, offset, period, start, flip):
+def _side_error(px, py, cx, cy, q, mirror, offset, period, start, flip, work):
     """Largest magnitude over receptors of the last Euler-Maclaurin term of one side's tail.
 
-    The cheap first pass of the adaptive choice of ``L`` (no logarithms).
+    The cheap first pass of the adaptive choice of ``L`` (no logarithms); ``work`` is (m,).
     """
     m = px.shape[0]
     nq = q.shape[0]
     shift = period * start
     p5 = period**5
-    worst = 0.0
-    for k in range(m):
-        d5 = 0.0
-        for j in range(nq):
+    work[:] = 0.0
+    for j in range(nq):
+        qj = q[j]
+        for k in range(m):
             dx = cx[j] - px[k]
             rho2 = dx * dx
             u = flip * (mirror * cy[j] + offset - py[k]) + shift
             inv = 1.0 / math.sqrt(rho2 + u * u)
             inv2 = inv * inv
             inv11 = inv2 * inv2 * inv2 * inv2 * inv2 * inv
-            d5 += q[j] * _fifth_derivative(u, rho2, inv11)
-        worst = max(worst, abs(_EM5 * p5 * d5))
+            work[k] += qj * _fifth_derivative(u, rho2, inv11)
+    worst = 0.0
+    for k in range(m):
+        worst = max(worst, abs(_EM5 * p5 * work[k]))
     return worst
 
 
@@ -123,13 +133,13 @@ def _copy_sum(px, py, cx, cy, q, mirror, offset, sign, out):
     """Add the potential of one image copy (all charges) at every receptor."""
     m = px.shape[0]
     nq = q.shape[0]
-    for k in range(m):
-        acc = 0.0
-        for j in range(nq):
+    for j in range(nq):
+        qs = sign * q[j]
+        yj = mirror * cy[j] + offset
+        for k in range(m):
             dx = cx[j] - px[k]
-            dy = mirror * cy[j] + offset - py[k]
-            acc += q[j] / math.sqrt(dx * dx + dy * dy)
-        out[k] += sign * acc
+            dy = yj - py[k]
+            out[k] += qs / math.sqrt(dx * dx + dy * dy)
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
@@ -174,10 +184,12 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
         if families[f, 2] > 0.0:
             lattice = True
     for n in numba.prange(n_poses):
-        px = receptors[n, :, 0]
-        py = receptors[n, :, 1]
-        cx = charges[n, :, 0]
-        cy = charges[n, :, 1]
+        # contiguous copies: the inner loops run over receptors
+        px = receptors[n, :, 0].copy()
+        py = receptors[n, :, 1].copy()
+        cx = charges[n, :, 0].copy()
+        cy = charges[n, :, 1].copy()
+        work = np.empty((5, m))
         near = np.zeros(m)
         tail = np.zeros(m)
         errs = np.zeros(m)
@@ -207,7 +219,7 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
                 if period > 0.0:
                     for side in (1.0, -1.0):
                         probe += _side_error(px, py, cx, cy, q, families[f, 0], families[f, 1],
-                                             period, min_terms + 0.5, side)
+                                             period, min_terms + 0.5, side, work[0])
             scale0 = 0.0
             for k in range(m):
                 scale0 = max(scale0, abs(near[k]))
@@ -232,7 +244,7 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
                 if period > 0.0:
                     for side in (1.0, -1.0):
                         _side_tail(px, py, cx, cy, q, families[f, 0], families[f, 1], period,
-                                   big_l + 0.5, side, families[f, 3], tail, errs)
+                                   big_l + 0.5, side, families[f, 3], tail, errs, work)
             scale = 0.0
             worst = 0.0
             for k in range(m):

@@ -1,0 +1,48 @@
+import json
+
+import numpy as np
+import xarray as xr
+
+from electrolocation.cli import main
+
+
+def test_run_writes_the_results_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    status = main(["run", "tunnel", "--out", str(out), "--set", "simulation.duration=3"])
+    assert status == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "tunnel"
+    rows = summary["trajectories"]
+    assert len(rows) >= 4
+    for key in ("initial_pose", "collided", "min_clearance", "final_lateral_error",
+                "final_heading_error", "settling_time", "steady_state_offset"):
+        assert key in rows[0]
+    assert "duration = 3.0" in (out / "scenario.toml").read_text()
+    data = xr.open_dataset(out / "trajectories.nc")
+    assert data.sizes["time"] == 61 and data["image"].attrs["units"] == "V"
+    np.testing.assert_allclose(data["y"].values[0], [row["initial_pose"][1] for row in rows])
+    data.close()
+    for name in ("trajectories.png", "states.png", "command.png", "composite.png"):
+        assert (out / name).stat().st_size > 10_000
+    assert "settled" in capsys.readouterr().out
+
+
+def test_run_reports_a_bad_override(tmp_path, capsys):
+    assert main(["run", "tunnel", "--out", str(tmp_path), "--set", "vehicle.sped=1"]) == 2
+    assert "did you mean 'speed'" in capsys.readouterr().err
+
+
+def test_design_json(capsys):
+    assert main(["design", "--model", "tunnel", "--half-width", "0.15", "--harmonics", "4",
+                 "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["harmonics"] == ["a0", "a1", "b1", "a2", "b2", "a3", "b3", "a4", "b4"]
+    assert np.shape(payload["C"]) == (9, 2) and np.shape(payload["C_pinv"]) == (2, 9)
+    assert len(payload["extraction"]["y"]) == 16 and len(payload["extraction"]["theta"]) == 16
+    assert payload["operating_point"] == [0.0, 0.0]
+
+
+def test_figures_ch3(tmp_path):
+    assert main(["figures", "ch3", "--out", str(tmp_path)]) == 0
+    for name in ("fig3_1_extraction.png", "fig3_4_tunnel.png", "fig3_5_arena.png"):
+        assert (tmp_path / name).stat().st_size > 20_000
