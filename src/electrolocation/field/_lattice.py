@@ -142,8 +142,199 @@ def _copy_sum(px, py, cx, cy, q, mirror, offset, sign, out):
             out[k] += qs / math.sqrt(dx * dx + dy * dy)
 
 
+
+# --- symmetric fast paths ---------------------------------------------------------------------
+# When the evaluation points are the receptors themselves (an image, not a potential elsewhere)
+# and the receptors carry equal charges, receptor-receptor distances come in equal pairs:
+# a mirrored copy (σ = −1) is symmetric in (receptor k, charge j), and a direct copy at offset
+# +o equals the transposed copy at −o. Each pair is computed once and added to both receptors,
+# which halves the work of the 16 × 16 block that dominates the cost.
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _source_copy(px, py, sx, sy, q0, mirror, offset, sign, out):
+    for k in range(px.shape[0]):
+        dx = sx - px[k]
+        dy = mirror * sy + offset - py[k]
+        out[k] += sign * q0 / math.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _copy_mirror_self(px, py, sx, sy, q0, qr, offset, sign, out):
+    """One mirrored copy (σ = −1) at ``offset`` evaluated at its own receptors."""
+    m = px.shape[0]
+    _source_copy(px, py, sx, sy, q0, -1.0, offset, sign, out)
+    value = sign * qr
+    for k in range(m):
+        acc = 0.0
+        for j in range(k, m):
+            dx = px[j] - px[k]
+            dy = offset - py[j] - py[k]
+            v = value / math.sqrt(dx * dx + dy * dy)
+            acc += v
+            out[j] += v
+        out[k] += acc - value / abs(offset - 2.0 * py[k])  # the diagonal was added twice
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _copy_direct_pair_self(px, py, sx, sy, q0, qr, offset, sign, out):
+    """Direct copies (σ = +1) at ``+offset`` and ``−offset`` evaluated at the receptors."""
+    m = px.shape[0]
+    _source_copy(px, py, sx, sy, q0, 1.0, offset, sign, out)
+    _source_copy(px, py, sx, sy, q0, 1.0, -offset, sign, out)
+    value = sign * qr
+    for k in range(m):
+        acc = 0.0
+        for j in range(m):
+            dx = px[j] - px[k]
+            dy = py[j] - py[k] + offset
+            v = value / math.sqrt(dx * dx + dy * dy)
+            acc += v  # receptor k, charge j, copy at +offset
+            out[j] += v  # receptor j, charge k, copy at -offset
+        out[k] += acc
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True, inline="always")
+def _tail_terms(rho2, u):
+    """(w, h′, h‴, h⁽⁵⁾) of h(u) = (ρ² + u²)^(-1/2); w = u + sqrt(ρ² + u²)."""
+    root = math.sqrt(rho2 + u * u)
+    inv = 1.0 / root
+    inv2 = inv * inv
+    inv3 = inv2 * inv
+    inv7 = inv3 * inv3 * inv
+    inv11 = inv7 * inv3 * inv
+    u2 = u * u
+    return (u + root, -u * inv3, (9.0 * u * rho2 - 6.0 * u2 * u) * inv7,
+            _fifth_derivative(u, rho2, inv11))
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _source_tail(px, py, sx, sy, q0, mirror, offset, shift, flip, acc):
+    """Source-electrode part of one side's tail into ``acc`` = (log-sum, d1, d3, d5) × m."""
+    for k in range(px.shape[0]):
+        dx = sx - px[k]
+        w, h1, h3, h5 = _tail_terms(dx * dx, flip * (mirror * sy + offset - py[k]) + shift)
+        acc[0, k] += q0 * math.log(w)
+        acc[1, k] += q0 * h1
+        acc[2, k] += q0 * h3
+        acc[3, k] += q0 * h5
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _finish_tail(acc, product, qr, period, sign, out, errs):
+    p3 = period**3
+    p5 = p3 * period * period
+    for k in range(out.shape[0]):
+        total = acc[0, k] + qr * math.log(product[k])
+        last = _EM5 * p5 * acc[3, k]
+        out[k] += sign * (-total / period + _EM1 * period * acc[1, k] - _EM3 * p3 * acc[2, k]
+                          + last)
+        errs[k] += abs(last)
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _tail_mirror_self(px, py, sx, sy, q0, qr, offset, period, start, flip, sign, out, errs,
+                      work):
+    """One side's tail of a mirrored family at its own receptors; ``work`` is (10, m)."""
+    m = px.shape[0]
+    shift = period * start
+    acc = work[0:4]
+    product = work[4]
+    acc[:, :] = 0.0
+    product[:] = 1.0
+    _source_tail(px, py, sx, sy, q0, -1.0, offset, shift, flip, acc)
+    for k in range(m):
+        for j in range(k, m):
+            dx = px[j] - px[k]
+            w, h1, h3, h5 = _tail_terms(dx * dx, flip * (offset - py[j] - py[k]) + shift)
+            product[k] *= w
+            acc[1, k] += qr * h1
+            acc[2, k] += qr * h3
+            acc[3, k] += qr * h5
+            if j != k:
+                product[j] *= w
+                acc[1, j] += qr * h1
+                acc[2, j] += qr * h3
+                acc[3, j] += qr * h5
+    _finish_tail(acc, product, qr, period, sign, out, errs)
+
+
+@numba.njit(cache=True, fastmath=_FAST, nogil=True)
+def _tail_direct_pair_self(px, py, sx, sy, q0, qr, period, start, sign, out, errs, work):
+    """Both sides' tails of a direct family with zero offset; ``work`` is (10, m)."""
+    m = px.shape[0]
+    shift = period * start
+    plus = work[0:4]
+    minus = work[5:9]
+    product = work[4]
+    other = work[9]
+    plus[:, :] = 0.0
+    minus[:, :] = 0.0
+    product[:] = 1.0
+    other[:] = 1.0
+    _source_tail(px, py, sx, sy, q0, 1.0, 0.0, shift, 1.0, plus)
+    _source_tail(px, py, sx, sy, q0, 1.0, 0.0, shift, -1.0, minus)
+    for k in range(m):
+        for j in range(m):
+            dx = px[j] - px[k]
+            w, h1, h3, h5 = _tail_terms(dx * dx, py[j] - py[k] + shift)
+            product[k] *= w  # receptor k, charge j, side +
+            plus[1, k] += qr * h1
+            plus[2, k] += qr * h3
+            plus[3, k] += qr * h5
+            other[j] *= w  # receptor j, charge k, side -
+            minus[1, j] += qr * h1
+            minus[2, j] += qr * h3
+            minus[3, j] += qr * h5
+    _finish_tail(plus, product, qr, period, sign, out, errs)
+    _finish_tail(minus, other, qr, period, sign, out, errs)
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_copies(px, py, cx, cy, q, mirror, offset, period, order, sign, self_points, out):
+    """Add the copies of order ``order`` (both sides; only ``l = 0`` if ``order`` is 0)."""
+    if self_points:
+        if mirror < 0.0:
+            if order == 0:
+                _copy_mirror_self(px, py, cx[0], cy[0], q[0], q[1], offset, sign, out)
+            else:
+                _copy_mirror_self(px, py, cx[0], cy[0], q[0], q[1], offset + period * order,
+                                  sign, out)
+                _copy_mirror_self(px, py, cx[0], cy[0], q[0], q[1], offset - period * order,
+                                  sign, out)
+            return
+        if offset == 0.0 and order > 0:
+            _copy_direct_pair_self(px, py, cx[0], cy[0], q[0], q[1], period * order, sign, out)
+            return
+    if order == 0:
+        _copy_sum(px, py, cx, cy, q, mirror, offset, sign, out)
+    else:
+        _copy_sum(px, py, cx, cy, q, mirror, offset + period * order, sign, out)
+        _copy_sum(px, py, cx, cy, q, mirror, offset - period * order, sign, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_tails(px, py, cx, cy, q, mirror, offset, period, start, sign, self_points, out, errs,
+               work):
+    """Add both sides' tails of one family."""
+    if self_points:
+        if mirror < 0.0:
+            for side in (1.0, -1.0):
+                _tail_mirror_self(px, py, cx[0], cy[0], q[0], q[1], offset, period, start, side,
+                                  sign, out, errs, work)
+            return
+        if offset == 0.0:
+            _tail_direct_pair_self(px, py, cx[0], cy[0], q[0], q[1], period, start, sign, out,
+                                   errs, work)
+            return
+    for side in (1.0, -1.0):
+        _side_tail(px, py, cx, cy, q, mirror, offset, period, start, side, sign, out, errs, work)
+
+
 @numba.njit(cache=True, parallel=True, nogil=True)
-def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_terms, fixed_terms):
+def image_family_sums(
+    receptors, charges, q, families, rtol, min_terms, max_terms, fixed_terms, self_points
+):
     """Sum image families at the receptors for a batch of poses.
 
     Parameters
@@ -163,6 +354,9 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
         Bounds on ``L`` (number of direct terms per side).
     fixed_terms : int
         If ≥ 0, use exactly this ``L`` and skip the adaptive test.
+    self_points : bool
+        The evaluation points are the receptor charges ``charges[:, 1:]`` and those carry equal
+        strengths: enables the symmetric fast paths.
 
     Returns
     -------
@@ -189,13 +383,14 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
         py = receptors[n, :, 1].copy()
         cx = charges[n, :, 0].copy()
         cy = charges[n, :, 1].copy()
-        work = np.empty((5, m))
+        work = np.empty((10, m))
         near = np.zeros(m)
         tail = np.zeros(m)
         errs = np.zeros(m)
         for f in range(n_fam):
             if families[f, 4] == 0.0:
-                _copy_sum(px, py, cx, cy, q, families[f, 0], families[f, 1], families[f, 3], near)
+                _add_copies(px, py, cx, cy, q, families[f, 0], families[f, 1], families[f, 2], 0,
+                            families[f, 3], self_points, near)
         if not lattice:
             image[n, :] = near
             continue
@@ -203,11 +398,9 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
         # order 1 first: it holds the image across the second wall, which sets the image scale
         big_l = 1
         for f in range(n_fam):
-            period = families[f, 2]
-            if period > 0.0:
-                for side in (1.0, -1.0):
-                    _copy_sum(px, py, cx, cy, q, families[f, 0], families[f, 1] + side * period,
-                              families[f, 3], near)
+            if families[f, 2] > 0.0:
+                _add_copies(px, py, cx, cy, q, families[f, 0], families[f, 1], families[f, 2], 1,
+                            families[f, 3], self_points, near)
         target = top
         if fixed_terms < 0:
             # Cheap first pass at L = min_terms: the size of the last Euler-Maclaurin term
@@ -232,19 +425,15 @@ def image_family_sums(receptors, charges, q, families, rtol, min_terms, max_term
             while big_l < target:
                 big_l += 1
                 for f in range(n_fam):
-                    period = families[f, 2]
-                    if period > 0.0:
-                        for side in (1.0, -1.0):
-                            _copy_sum(px, py, cx, cy, q, families[f, 0],
-                                      families[f, 1] + side * period * big_l, families[f, 3], near)
+                    if families[f, 2] > 0.0:
+                        _add_copies(px, py, cx, cy, q, families[f, 0], families[f, 1],
+                                    families[f, 2], big_l, families[f, 3], self_points, near)
             tail[:] = 0.0
             errs[:] = 0.0
             for f in range(n_fam):
-                period = families[f, 2]
-                if period > 0.0:
-                    for side in (1.0, -1.0):
-                        _side_tail(px, py, cx, cy, q, families[f, 0], families[f, 1], period,
-                                   big_l + 0.5, side, families[f, 3], tail, errs, work)
+                if families[f, 2] > 0.0:
+                    _add_tails(px, py, cx, cy, q, families[f, 0], families[f, 1], families[f, 2],
+                               big_l + 0.5, families[f, 3], self_points, tail, errs, work)
             scale = 0.0
             worst = 0.0
             for k in range(m):

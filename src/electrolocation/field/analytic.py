@@ -43,9 +43,8 @@ def _flatten(sensor: RingSensor, poses: Pose | object) -> tuple[Pose, np.ndarray
     if not isinstance(sensor, RingSensor):
         raise ParameterError("sensor", sensor, "must be a RingSensor")
     pose = as_pose(poses)
-    flat = pose.reshape(-1)
-    receptors = np.ascontiguousarray(sensor.receptor_positions(flat))
-    charges = np.ascontiguousarray(sensor.electrode_positions(flat))
+    charges = np.ascontiguousarray(sensor.electrode_positions(pose.reshape(-1)))
+    receptors = np.ascontiguousarray(charges[:, 1:])
     return pose, receptors, charges
 
 
@@ -56,6 +55,16 @@ def _points(pose: Pose, points: object) -> np.ndarray:
         raise ParameterError("points", array.shape, "must have shape (..., P, 2)")
     array = np.broadcast_to(array, (*pose.shape, *array.shape[-2:]))
     return np.ascontiguousarray(array.reshape(-1, *array.shape[-2:]))
+
+
+def _self_points(sensor: RingSensor, where: np.ndarray, charges: np.ndarray) -> bool:
+    """Whether the evaluation points are the (equal-current) receptor electrodes themselves."""
+    currents = sensor.electrode_currents[1:]
+    return bool(
+        where.shape == charges[:, 1:].shape
+        and np.all(currents == currents[0])
+        and np.array_equal(where, charges[:, 1:])
+    )
 
 
 def _report_outside(pose: Pose, bad: np.ndarray, what: str) -> None:
@@ -113,7 +122,8 @@ class Wall:
         sign = BOUNDARIES[self.boundary]
         families = np.array([[-1.0, 0.0, 0.0, sign, 0.0]])
         image, _, _ = image_family_sums(
-            where, charges, sensor.electrode_currents, families, 0.0, 0, 0, 0
+            where, charges, sensor.electrode_currents, families, 0.0, 0, 0, 0,
+            _self_points(sensor, where, charges),
         )
         return _volts_per_unit(self.medium) * image
 
@@ -235,6 +245,7 @@ class Tunnel:
             2,
             self.max_terms,
             fixed,
+            _self_points(sensor, where, charges),
         )
         shape = pose.shape
         return TunnelEvaluation(
