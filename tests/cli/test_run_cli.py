@@ -46,3 +46,22 @@ def test_figures_ch3(tmp_path):
     assert main(["figures", "ch3", "--out", str(tmp_path)]) == 0
     for name in ("fig3_1_extraction.png", "fig3_4_tunnel.png", "fig3_5_arena.png"):
         assert (tmp_path / name).stat().st_size > 20_000
+
+
+
+def test_unstable_gains_warn_and_strict_refuses(tmp_path, capsys):
+    import pytest
+
+    from electrolocation.errors import StabilityWarning
+    from electrolocation.scenario import dump_scenario, load_scenario
+
+    text = dump_scenario(load_scenario("tunnel")).replace(
+        "double_pole = -1.75", "k_y = 20.0\nk_theta = -1.0")
+    path = tmp_path / "unstable.toml"
+    path.write_text(text)
+    argv = ["run", str(path), "--out", str(tmp_path / "out"), "--no-figures", "--quiet",
+            "--set", "simulation.duration=0.5"]
+    with pytest.warns(StabilityWarning, match="unstable"):
+        main(argv)
+    assert main([*argv, "--strict"]) == 2
+    assert "unstable" in capsys.readouterr().err

@@ -24,6 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="results folder (default: results/<scenario>)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="SECTION.KEY=VALUE", help="override a scenario value (TOML)")
+    parser.add_argument("--strict", action="store_true",
+                        help="refuse gains that make the nominal loop unstable (default: warn)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or table")
     parser.add_argument("--list", action="store_true", help="list the built-in scenarios")
@@ -38,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
         for name in builtin_scenarios():
             print(name)
         return 0
-    scenario = load_scenario(args.scenario, args.overrides)
+    overrides = list(args.overrides) + (["controller.strict=true"] if args.strict else [])
+    scenario = load_scenario(args.scenario, overrides)
     out = args.out if args.out is not None else Path("results") / scenario.name
     result = run_scenario(scenario, out, progress=not args.quiet, figures=not args.no_figures)
     if not args.quiet:
