@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from .._validation import as_finite_array, check_choice, check_int_at_least, check_positive
@@ -24,7 +25,7 @@ from ..errors import GeometryError, ParameterError
 from ..geometry import Pose, as_pose
 from ..materials import PRESETS, Material
 from ..sensor import RingSensor
-from ._lattice import image_family_sums
+from ._lattice import image_family_sums as _image_family_sums
 
 __all__ = ["BOUNDARIES", "MODELS", "Arena", "Tunnel", "TunnelEvaluation", "Wall", "make_model"]
 
@@ -55,6 +56,23 @@ def _points(pose: Pose, points: object) -> np.ndarray:
         raise ParameterError("points", array.shape, "must have shape (..., P, 2)")
     array = np.broadcast_to(array, (*pose.shape, *array.shape[-2:]))
     return np.ascontiguousarray(array.reshape(-1, *array.shape[-2:]))
+
+
+#: Below this many poses the kernel runs on one thread: a parallel region costs more than it
+#: saves for small batches, and far more (milliseconds) when the other cores are busy.
+SERIAL_BELOW = 64
+
+
+def image_family_sums(*args):
+    """Call the lattice kernel, on one thread for small batches (see :data:`SERIAL_BELOW`)."""
+    if args[0].shape[0] >= SERIAL_BELOW:
+        return _image_family_sums(*args)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return _image_family_sums(*args)
+    finally:
+        numba.set_num_threads(threads)
 
 
 def _self_points(sensor: RingSensor, where: np.ndarray, charges: np.ndarray) -> bool:
