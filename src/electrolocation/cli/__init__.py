@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import ElectrolocationError
-from . import design, figures, image, run
+from . import design, figures, image, robust, run
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (run, design, image, figures)
+_COMMANDS = (run, design, image, figures, robust)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,7 +9,7 @@ import numpy as np
 
 __all__ = ["register"]
 
-_SETS = ("ch2", "ch3")
+_SETS = ("ch2", "ch3", "robust")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -88,11 +88,36 @@ def _ch3(out: Path) -> list[Path]:
     return written
 
 
+def _robust(out: Path) -> list[Path]:
+    from ..control.feedback import Gains
+    from ..control.robust import THESIS_GAINS, THESIS_SPEED, ThesisC, analyse_robustness
+    from ..plots._style import save
+    from ..plots.robust import fits_figure, mu_figure, width_figure
+    from .robust import _DEFAULT_WIDTHS, _setup, parse_widths
+
+    widths = parse_widths(_DEFAULT_WIDTHS)
+    source, speed, gains, settings = _setup(
+        argparse.Namespace(thesis_c=False, control_period=None, duration=None))
+    report = analyse_robustness(source, widths, 0.15, speed, gains, **settings)
+    thesis = analyse_robustness(ThesisC(), widths, 0.15, THESIS_SPEED, Gains(*THESIS_GAINS),
+                                simulate=False)
+    poles = ", ".join(f"{p.real:.3g}" for p in report.poles)
+    curves = [(f"designed (poles {poles} 1/s, U = {speed:g} m/s)", report.complex_independent),
+              ("Eq. 3.13, K_y = −20, K_θ = −40, U = 0.1524 m/s (SI)",
+               thesis.complex_independent)]
+    return [
+        save(mu_figure(curves, "Figure 3.3 — μ against frequency, a_m = 0.15 m"),
+             out / "fig3_3_mu.png"),
+        save(fits_figure(report), out / "robust_fits.png"),
+        save(width_figure(report), out / "robust_widths.png"),
+    ]
+
+
 def run(args: argparse.Namespace) -> int:
     from .._validation import check_choice
 
     which = check_choice("set", args.set, _SETS)
-    written = {"ch2": _ch2, "ch3": _ch3}[which](args.out)
+    written = {"ch2": _ch2, "ch3": _ch3, "robust": _robust}[which](args.out)
     for path in written:
         print(f"wrote {path}")
     return 0
