@@ -9,13 +9,26 @@ caller would expect (``ValueError`` for bad values, ``RuntimeError`` for failure
 from __future__ import annotations
 
 __all__ = [
+    "CalibrationError",
     "ConfigError",
+    "DaqError",
+    "DaqTimeoutError",
     "DesignError",
+    "DeviceTimeoutError",
+    "DriverMissingError",
     "ElectrolocationError",
     "GeometryError",
+    "HardwareError",
+    "LinkLostError",
     "ParameterError",
+    "ProtocolError",
+    "RelayError",
     "StabilityWarning",
+    "StageAlarm",
+    "StageError",
+    "TargetNotReachedError",
     "UnknownNameError",
+    "WorkspaceError",
 ]
 
 
@@ -94,3 +107,116 @@ class StabilityWarning(UserWarning):
 def _short_repr(value: object, limit: int = 80) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# --- hardware (the tank rig, Chapter 5) -------------------------------------------------------
+
+
+class HardwareError(ElectrolocationError, RuntimeError):
+    """A device failed, refused, or answered something unexpected.
+
+    Parameters
+    ----------
+    message : str
+        What happened.
+    device : str
+        Which device (``"daq"``, ``"stage"``, ``"relay"`` …); empty when not one device.
+    check : str
+        What the operator should check (a sentence), shown with the message.
+    """
+
+    #: Short name of the fault kind, used in run logs and state files.
+    kind = "hardware"
+
+    def __init__(self, message: str, *, device: str = "", check: str = "") -> None:
+        self.device = device
+        self.check = check
+        self.message = message
+        super().__init__(message)
+
+
+class DriverMissingError(HardwareError):
+    """A hardware driver (Python package or vendor runtime) is not installed.
+
+    The message names what to install (``check`` is appended to it).
+    """
+
+    kind = "driver-missing"
+
+    def __init__(self, message: str, *, device: str = "", check: str = "") -> None:
+        super().__init__(f"{message}; {check}" if check else message, device=device,
+                         check=check)
+
+
+class DeviceTimeoutError(HardwareError):
+    """A device call did not return within its watchdog deadline."""
+
+    kind = "device-timeout"
+
+
+class DaqError(HardwareError):
+    """The data-acquisition board reported an error."""
+
+    kind = "daq-error"
+
+
+class DaqTimeoutError(DaqError, DeviceTimeoutError):
+    """The DAQ did not deliver the requested samples in time."""
+
+    kind = "daq-timeout"
+
+
+class LinkLostError(HardwareError):
+    """A serial link dropped (port closed, cable pulled, peer silent)."""
+
+    kind = "link-lost"
+
+
+class ProtocolError(HardwareError):
+    """A device replied with something that does not parse as its protocol."""
+
+    kind = "protocol"
+
+
+class StageError(HardwareError):
+    """The motion controller rejected a command (GRBL ``error:N``).
+
+    ``code`` is the controller's error code (or ``None``).
+    """
+
+    kind = "stage-error"
+
+    def __init__(self, message: str, *, code: int | None = None, device: str = "stage",
+                 check: str = "") -> None:
+        self.code = code
+        super().__init__(message, device=device, check=check)
+
+
+class StageAlarm(StageError):
+    """The motion controller raised an alarm (GRBL ``ALARM:N``); motion is halted."""
+
+    kind = "stage-alarm"
+
+
+class TargetNotReachedError(HardwareError):
+    """The stage stopped away from the commanded target."""
+
+    kind = "target-not-reached"
+
+
+class WorkspaceError(HardwareError):
+    """A move outside the configured workspace was refused before it was sent."""
+
+    kind = "workspace"
+
+
+class RelayError(HardwareError):
+    """The motor relay did not acknowledge a command."""
+
+    kind = "relay-error"
+
+
+class CalibrationError(HardwareError):
+    """A nominal calibration is missing, unreadable, or does not match the rig."""
+
+    kind = "calibration"

@@ -153,9 +153,13 @@ class Scenario(_Section):
     simulation: SimulationSection
 
 
-def _model_for(path: tuple[Any, ...]) -> type[BaseModel] | None:
-    """The pydantic model that owns the key at ``path`` (for suggestions)."""
-    model: Any = Scenario
+def _model_for(path: tuple[Any, ...], root: type[BaseModel] | None = None
+               ) -> type[BaseModel] | None:
+    """The pydantic model that owns the key at ``path`` (for suggestions).
+
+    ``root`` is the top-level model (default :class:`Scenario`; the rig config reuses this).
+    """
+    model: Any = root or Scenario
     for part in path[:-1]:
         if isinstance(part, int):
             continue
@@ -170,15 +174,16 @@ def _model_for(path: tuple[Any, ...]) -> type[BaseModel] | None:
     return model
 
 
-def _convert(error: ValidationError, source: str, data: dict) -> ConfigError:
+def _convert(error: ValidationError, source: str, data: dict,
+             root: type[BaseModel] | None = None) -> ConfigError:
     first = error.errors()[0]
     location = tuple(first["loc"])
     # discriminated unions put the variant's tag in the path: drop it
     location = tuple(part for part in location if part not in ("wall", "tunnel", "arena"))
     key = ".".join(str(part) for part in location)
     if first["type"] == "extra_forbidden":
-        owner = _model_for(location)
-        if location[:1] == ("environment",):
+        owner = _model_for(location, root)
+        if root is None and location[:1] == ("environment",):
             model_name = data.get("environment", {}).get("model")
             owner = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
                      "arena": ArenaEnvironment}.get(model_name, owner)

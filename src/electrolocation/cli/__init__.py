@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import ElectrolocationError
-from . import design, figures, image, robust, run
+from . import design, figures, image, rig, robust, run
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (run, design, image, figures, robust)
+_COMMANDS = (run, design, image, figures, rig, robust)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,98 @@
+"""Clocks: the real one, and a simulated one so that simulated rigs run in seconds.
+
+Every device and the operation sequence take their time from a :class:`Clock`:
+
+* ``now()`` — seconds since an arbitrary origin;
+* ``sleep(seconds)`` — wait (a simulated clock just advances);
+* ``account(seconds)`` — report that real work of this duration has just been done (the real
+  clock ignores it, because that time has already passed; a simulated clock advances by it, so
+  that measured processing time appears on the simulated time line).
+
+Simulated devices model their own durations (an acquisition takes ``samples / sample_rate``, a
+move follows a trapezoidal velocity profile) by sleeping on the clock they were given; on a
+:class:`SimulatedClock` a tank run of minutes takes seconds, on a :class:`RealClock` (the CLI's
+``--real-time``) it is paced like the tank.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Protocol, runtime_checkable
+
+from .._validation import check_nonnegative
+
+__all__ = ["Clock", "RealClock", "SimulatedClock"]
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """What devices and the rig need from a clock (seconds throughout)."""
+
+    simulated: bool
+
+    def now(self) -> float:
+        """Seconds since the clock's origin."""
+        ...
+
+    def sleep(self, seconds: float) -> None:
+        """Wait ``seconds`` (≥ 0)."""
+        ...
+
+    def account(self, seconds: float) -> None:
+        """Record that ``seconds`` of real work were just done."""
+        ...
+
+
+class RealClock:
+    """Wall-clock time (``time.monotonic``); ``sleep`` really sleeps."""
+
+    simulated = False
+
+    def __init__(self) -> None:
+        self._origin = time.monotonic()
+
+    def now(self) -> float:
+        return time.monotonic() - self._origin
+
+    def sleep(self, seconds: float) -> None:
+        seconds = check_nonnegative("seconds", seconds)
+        if seconds:
+            time.sleep(seconds)
+
+    def account(self, seconds: float) -> None:
+        check_nonnegative("seconds", seconds)
+
+    def __repr__(self) -> str:
+        return "RealClock()"
+
+
+class SimulatedClock:
+    """Virtual time that advances only by ``sleep`` and ``account`` (thread-safe).
+
+    Parameters
+    ----------
+    start : float, default 0
+        Initial reading in seconds.
+    """
+
+    simulated = True
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._now = float(start)
+        self._lock = threading.Lock()
+
+    def now(self) -> float:
+        with self._lock:
+            return self._now
+
+    def sleep(self, seconds: float) -> None:
+        seconds = check_nonnegative("seconds", seconds)
+        with self._lock:
+            self._now += seconds
+
+    def account(self, seconds: float) -> None:
+        self.sleep(seconds)
+
+    def __repr__(self) -> str:
+        return f"SimulatedClock(now={self.now():.6f})"
