@@ -1,25 +1,7 @@
-"""The operation sequence of §5.4, with the estimator and controller of the simulation.
+"""The operation sequence of §5.4: :func:`run_rig` and the per-trial loop behind it.
 
-One iteration, for sample ``k`` of a trial (phase names as in the timing table):
-
-1. ``stop`` — switch the motors off (the steppers' interference swamps the receptors);
-2. ``acquire`` — one reading from the DAQ;
-3. ``process`` — signal chain → image Φ → ``assembly.estimator`` → ``assembly.controller`` →
-   ``assembly.vehicle.limit`` (the very objects :class:`~electrolocation.navigate.ClosedLoop`
-   uses), then the next pose ``assembly.vehicle.step(pose, u, control_period)``;
-4. ``start`` — switch the motors on;
-5. ``move`` — one control step of the gantry, then read back where it is.
-
-Safety: a target outside the workspace is refused before the motors are switched on; every
-device call runs under a :class:`~.watchdog.Watchdog` deadline; the stage's reply is checked
-against the target. On any fault — a :class:`~electrolocation.errors.HardwareError` from a
-device or the watchdog, or ``KeyboardInterrupt`` — the rig sends the feed hold, cuts the
-motors, logs a ``fault`` record and raises :class:`RigFault`, which says what happened, what
-the rig did, and what to check. A collision (the configured world's clearance ≤ 0 at the
-reported pose) ends that trial like in the simulation, with the motors off.
-
-Frames: the scenario's world frame (x along the tunnel, heading θ) maps to stage coordinates
-through :class:`Frame`; workspace limits are in stage coordinates.
+The phases of one iteration (:data:`PHASES`) and the safety rules are described in
+:mod:`electrolocation.hardware.rig`.
 """
 
 from __future__ import annotations
@@ -36,181 +18,20 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_positive
-from ..assembly import Assembly
-from ..errors import HardwareError, TargetNotReachedError, WorkspaceError
-from ..geometry import wrap_angle
-from ..navigate.engine import Trajectories
-from .clock import Clock
-from .daq import Daq
-from .relay import NoRelay, Relay
-from .runlog import RunLog
-from .signal import Calibration, Reading, SignalChain
-from .stage import Stage
-from .watchdog import Watchdog
+from ...assembly import Assembly
+from ...errors import HardwareError, TargetNotReachedError
+from ...navigate.engine import Trajectories
+from ..relay import NoRelay
+from ..runlog import RunLog
+from ..signal import Calibration, Reading, SignalChain
+from ..watchdog import Watchdog
+from .outcome import RigFault, RigResult, SafeState, SignalQualityError
+from .settings import Devices, RigSettings
 
-__all__ = [
-    "PHASES",
-    "Devices",
-    "Frame",
-    "RigFault",
-    "RigResult",
-    "RigSettings",
-    "SafeState",
-    "SignalQualityError",
-    "Workspace",
-    "run_rig",
-]
+__all__ = ["PHASES", "run_rig"]
 
 #: Phases of one iteration, in order.
 PHASES = ("stop", "acquire", "process", "start", "move")
-
-
-class SignalQualityError(HardwareError):
-    """A reading raised a quality flag and the rig is configured to stop on flags."""
-
-    kind = "signal-quality"
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """Allowed sensor-centre positions in stage coordinates, m."""
-
-    x: tuple[float, float]
-    y: tuple[float, float]
-
-    def check(self, target: np.ndarray, what: str = "move") -> None:
-        """Raise :class:`WorkspaceError` if ``target`` (stage x, y, yaw) lies outside."""
-        (x0, x1), (y0, y1) = self.x, self.y
-        x, y = float(target[0]), float(target[1])
-        if not (x0 <= x <= x1 and y0 <= y <= y1):
-            raise WorkspaceError(
-                f"refused a {what} to stage position ({x:.4f}, {y:.4f}) m: outside the "
-                f"workspace x ∈ [{x0:g}, {x1:g}], y ∈ [{y0:g}, {y1:g}] m", device="stage",
-                check="the [workspace] limits and the [frame] origin of the rig config, and "
-                "the scenario's initial poses and duration",
-            )
-
-
-@dataclass(frozen=True)
-class Frame:
-    """World (scenario) frame ↔ stage coordinates.
-
-    Parameters
-    ----------
-    origin : (float, float)
-        Stage x, y of the world origin, m.
-    yaw_offset : float
-        Stage yaw (and rotation of the world axes) at world heading 0, rad.
-    """
-
-    origin: tuple[float, float] = (0.0, 0.0)
-    yaw_offset: float = 0.0
-
-    def to_stage(self, pose: np.ndarray, near_yaw: float | None = None) -> np.ndarray:
-        """Stage ``[x, y, yaw]`` of world pose ``[x, y, θ]``; yaw unwrapped next to ``near_yaw``."""
-        c, s = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
-        x = self.origin[0] + c * pose[0] - s * pose[1]
-        y = self.origin[1] + s * pose[0] + c * pose[1]
-        yaw = float(pose[2]) + self.yaw_offset
-        if near_yaw is not None:
-            yaw = near_yaw + float(wrap_angle(yaw - near_yaw))
-        return np.array([x, y, yaw])
-
-    def to_world(self, stage: np.ndarray) -> np.ndarray:
-        """World pose ``[x, y, θ]`` (θ wrapped) of stage coordinates."""
-        c, s = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
-        dx, dy = stage[0] - self.origin[0], stage[1] - self.origin[1]
-        return np.array([c * dx + s * dy, -s * dx + c * dy,
-                         float(wrap_angle(stage[2] - self.yaw_offset))])
-
-
-@dataclass(frozen=True)
-class RigSettings:
-    """How the rig runs (SI units).
-
-    Parameters
-    ----------
-    control_period : float
-        Navigation time per iteration, s (the step is ``speed × control_period``).
-    duration : float
-        Navigation time per trial, s.
-    workspace : Workspace
-    frame : Frame
-    travel_feed : float
-        Feed to each trial's start pose, m/s.
-    position_tolerance, yaw_tolerance : float
-        Largest accepted distance (m) and yaw difference (rad) between target and reported pose.
-    relay_timeout, acquire_margin, move_factor, move_margin, stop_timeout, home_timeout : float
-        Watchdog deadlines (see :class:`~.config.WatchdogSection`).
-    home_on_start : bool
-    on_flag : {"record", "fault"}
-    """
-
-    control_period: float
-    duration: float
-    workspace: Workspace
-    frame: Frame = Frame()
-    travel_feed: float = 0.05
-    position_tolerance: float = 2.5e-4
-    yaw_tolerance: float = 5e-3
-    relay_timeout: float = 2.0
-    acquire_margin: float = 1.5
-    move_factor: float = 3.0
-    move_margin: float = 3.0
-    stop_timeout: float = 2.0
-    home_timeout: float = 180.0
-    home_on_start: bool = False
-    on_flag: str = "record"
-
-    def __post_init__(self) -> None:
-        check_positive("control_period", self.control_period)
-        check_positive("duration", self.duration)
-
-    @property
-    def steps(self) -> int:
-        """Moves per trial (``round(duration / control_period)``, as in the simulation)."""
-        return max(1, round(self.duration / self.control_period))
-
-
-@dataclass
-class Devices:
-    """The rig's devices and its clock."""
-
-    daq: Daq
-    stage: Stage
-    relay: Relay
-    clock: Clock
-
-    def describe(self) -> dict:
-        return {"daq": self.daq.describe(), "stage": self.stage.describe(),
-                "relay": self.relay.describe(),
-                "clock": "simulated" if self.clock.simulated else "real"}
-
-    def close(self) -> None:
-        for device in (self.daq, self.stage, self.relay):
-            try:
-                device.close()
-            except Exception:  # closing must not mask the cause
-                pass
-
-
-@dataclass(frozen=True)
-class SafeState:
-    """What the rig did to make the hardware safe after a fault.
-
-    ``motors`` is ``"off"`` (acknowledged), ``"off (fail-safe)"`` (the relay's link is gone and
-    its fail-safe is relied on) or ``"unknown"``; ``stage`` is ``"halted"`` or ``"unknown"``;
-    ``notes`` lists what failed while doing so.
-    """
-
-    motors: str
-    stage: str
-    notes: tuple[str, ...] = ()
-
-    @property
-    def motors_off(self) -> bool:
-        return self.motors.startswith("off")
 
 
 @dataclass
@@ -221,80 +42,6 @@ class _Trial:
     clearance: list = field(default_factory=list)
     images: list = field(default_factory=list)
     collided: bool = False
-
-
-@dataclass
-class RigResult:
-    """What a rig run produced (complete, or up to a fault).
-
-    Attributes
-    ----------
-    trajectories : Trajectories
-        Reported poses and the loop's signals, on the navigation time base ``k ·
-        control_period`` (as :meth:`ClosedLoop.simulate` returns them).
-    timing : dict
-        Phase name → list of seconds, one entry per iteration that had the phase (the last
-        iteration of a trial does not move), and ``"iteration"``.
-    iterations : int
-        Iterations logged.
-    example : dict
-        The first reading's raw samples, fit and sample rate (for the reading figure).
-    per_iteration : list of dict
-        The phase timings of each iteration, in order.
-    """
-
-    trajectories: Trajectories
-    timing: dict[str, list[float]]
-    iterations: int
-    example: dict
-    per_iteration: list[dict] = field(default_factory=list)
-
-    def median_timing(self) -> dict[str, float]:
-        """Median seconds per phase and per iteration, and processing's share of the loop."""
-        out = {name: float(np.median(v)) if v else float("nan")
-               for name, v in self.timing.items()}
-        out["process_share"] = (out["process"] / out["iteration"]
-                                if out.get("iteration") else float("nan"))
-        return out
-
-
-class RigFault(HardwareError):
-    """The run stopped on a fault; the hardware was made safe (see :attr:`safe`).
-
-    Attributes
-    ----------
-    cause : BaseException
-        The original error (a HardwareError, or KeyboardInterrupt).
-    safe : SafeState
-    where : str
-        Trial, iteration and phase at which it happened.
-    result : RigResult
-        What was recorded up to the fault.
-    """
-
-    def __init__(self, cause: BaseException, safe: SafeState, where: str,
-                 result: RigResult) -> None:
-        self.cause = cause
-        self.safe = safe
-        self.where = where
-        self.result = result
-        self.kind = "interrupted" if isinstance(cause, KeyboardInterrupt) else getattr(
-            cause, "kind", "error")
-        if isinstance(cause, KeyboardInterrupt):
-            what = "interrupted (Ctrl-C)"
-        elif isinstance(cause, HardwareError):
-            what = str(cause) or type(cause).__name__
-        else:
-            what = f"unexpected {type(cause).__name__}: {cause}"
-        check = getattr(cause, "check", "") or (
-            "nothing: the operator stopped the run" if isinstance(cause, KeyboardInterrupt)
-            else "the traceback in the log record")
-        super().__init__(f"{what} [{where}]", device=getattr(cause, "device", ""), check=check)
-
-    @property
-    def exit_status(self) -> int:
-        """130 after Ctrl-C, 3 for hardware faults."""
-        return 130 if isinstance(self.cause, KeyboardInterrupt) else 3
 
 
 class _Runner:
