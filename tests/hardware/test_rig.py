@@ -71,6 +71,15 @@ def check_log(path: Path, iterations: int) -> bool:
     return True
 
 
+def test_simulated_rig_repeats_exactly_from_its_seed(nominal, tmp_path):
+    """Processing is charged a fixed time on the simulated clock, so CPU jitter cannot leak
+    into the simulated noise and drift: two runs give identical images and paths."""
+    cfg = config("control.duration=1.0")
+    runs = [session(cfg, nominal, tmp_path / f"run{i}")[1].result.trajectories for i in (1, 2)]
+    np.testing.assert_array_equal(runs[0].images, runs[1].images)
+    np.testing.assert_array_equal(runs[0].poses, runs[1].poses)
+
+
 def test_simulated_rig_converges_like_the_simulation(nominal, tmp_path):
     cfg = config("control.duration=12.0")
     setup = set_up(cfg, clock=SimulatedClock())

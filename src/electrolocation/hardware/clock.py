@@ -74,12 +74,19 @@ class SimulatedClock:
     ----------
     start : float, default 0
         Initial reading in seconds.
+    processing : float or None, default 1e-3
+        Seconds charged by :meth:`account` for each piece of real work, whatever it measured.
+        A fixed charge keeps simulated runs repeatable from their seed: the simulated devices'
+        noise and drift depend on the clock, and measured CPU time differs from run to run.
+        ``None`` charges the measured time instead (the old behaviour).
     """
 
     simulated = True
 
-    def __init__(self, start: float = 0.0) -> None:
+    def __init__(self, start: float = 0.0, processing: float | None = 1e-3) -> None:
         self._now = float(start)
+        self._processing = None if processing is None else check_nonnegative(
+            "processing", processing)
         self._lock = threading.Lock()
 
     def now(self) -> float:
@@ -92,7 +99,7 @@ class SimulatedClock:
             self._now += seconds
 
     def account(self, seconds: float) -> None:
-        self.sleep(seconds)
+        self.sleep(seconds if self._processing is None else self._processing)
 
     def __repr__(self) -> str:
         return f"SimulatedClock(now={self.now():.6f})"
