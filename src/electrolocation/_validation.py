@@ -19,6 +19,7 @@ __all__ = [
     "check_int_at_least",
     "check_nonnegative",
     "check_positive",
+    "check_real",
     "closest",
 ]
 
@@ -47,6 +48,11 @@ def _as_real_scalar(parameter: str, value: object) -> float:
     if not math.isfinite(number):
         raise ParameterError(parameter, value, "must be finite")
     return number
+
+
+def check_real(parameter: str, value: object) -> float:
+    """Return ``value`` as a float, requiring a finite real number."""
+    return _as_real_scalar(parameter, value)
 
 
 def check_positive(parameter: str, value: object) -> float:

@@ -18,7 +18,7 @@ import numpy as np
 
 import control
 
-from .._validation import check_nonnegative, check_positive
+from .._validation import check_nonnegative, check_positive, check_real
 from ..errors import ParameterError, StabilityWarning
 
 __all__ = [
@@ -31,16 +31,6 @@ __all__ = [
     "plant",
     "real_root_gains",
 ]
-
-
-def _real(parameter: str, value: object) -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ParameterError(parameter, value, "must be a real number") from None
-    if not np.isfinite(number):
-        raise ParameterError(parameter, value, "must be finite")
-    return number
 
 
 @dataclass(frozen=True)
@@ -59,8 +49,8 @@ class Gains:
     k_theta: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k_y", _real("k_y", self.k_y))
-        object.__setattr__(self, "k_theta", _real("k_theta", self.k_theta))
+        object.__setattr__(self, "k_y", check_real("k_y", self.k_y))
+        object.__setattr__(self, "k_theta", check_real("k_theta", self.k_theta))
 
     def as_array(self) -> np.ndarray:
         """``[K_y, K_θ]``, shape ``(2,)``."""
@@ -107,7 +97,7 @@ def gains_from_poles(speed: float, poles: tuple[complex, complex]) -> Gains:
 def real_root_gains(speed: float, k_theta: float) -> Gains:
     """The text's rule ``K_y = −K_θ² / (4U)``: a double real pole at ``K_θ / 2`` (§3.3.1)."""
     speed = check_positive("speed", speed)
-    k_theta = _real("k_theta", k_theta)
+    k_theta = check_real("k_theta", k_theta)
     if k_theta >= 0.0:
         raise ParameterError("k_theta", k_theta, "must be negative for a stable double pole")
     return Gains(k_y=-(k_theta**2) / (4.0 * speed), k_theta=k_theta)
@@ -144,8 +134,8 @@ class StaticFeedback:
     integral: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "feedforward", _real("feedforward", self.feedforward))
-        object.__setattr__(self, "integral", _real("integral", self.integral))
+        object.__setattr__(self, "feedforward", check_real("feedforward", self.feedforward))
+        object.__setattr__(self, "integral", check_real("integral", self.integral))
 
     def command(
         self, estimates: np.ndarray, integral_state: np.ndarray | None = None
