@@ -9,6 +9,7 @@ caller would expect (``ValueError`` for bad values, ``RuntimeError`` for failure
 from __future__ import annotations
 
 __all__ = [
+    "AccuracyWarning",
     "CalibrationError",
     "ConfigError",
     "DaqError",
@@ -220,3 +221,11 @@ class CalibrationError(HardwareError):
     """A nominal calibration is missing, unreadable, or does not match the rig."""
 
     kind = "calibration"
+
+
+class AccuracyWarning(UserWarning):
+    """A numerical model is used where its stated accuracy does not hold.
+
+    For example a receptor closer to an obstacle than the boundary-element panel size, or than
+    the distance the wavenumber quadrature was designed for. The message gives the numbers.
+    """

@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import ElectrolocationError
-from . import design, figures, image, rig, robust, run
+from . import design, figures, image, rig, robust, run, scene
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (run, design, image, figures, rig, robust)
+_COMMANDS = (run, design, image, figures, rig, robust, scene)
 
 
 def build_parser() -> argparse.ArgumentParser:

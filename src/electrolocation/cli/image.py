@@ -1,4 +1,9 @@
-"""``electrolocation image``: electric images of the analytic environments."""
+"""``electrolocation image``: electric images of the analytic environments and of scenes.
+
+``--model bem --scene FILE_OR_NAME`` computes the image of any scene (a TOML file or the name of a
+shipped scene) with the boundary-element solver; the output format is that of the analytic
+models, the image being the amplitude (in-phase) image.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ from ._common import parse_pose, print_json, sensor_arguments, sensor_from_args
 
 __all__ = ["register"]
 
-_MODELS = ("wall", "tunnel", "arena")
+_MODELS = ("wall", "tunnel", "arena", "bem")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,8 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="electric image of an environment at one or more poses",
         description=(
             "Electric image (perturbation potential at each receptor, volts) of a wall on "
-            "y = 0, a tunnel with walls at y = ±A, or a spherical arena of radius A centred "
-            "at the origin."
+            "y = 0, a tunnel with walls at y = ±A, a spherical arena of radius A centred "
+            "at the origin, or any scene (--model bem --scene FILE_OR_NAME)."
         ),
     )
     parser.add_argument("--model", required=True, help="environment: " + ", ".join(_MODELS))
@@ -36,12 +41,47 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="sensor pose (m, m, rad); repeat for several poses",
     )
     parser.add_argument(
-        "--boundary", default="conductor", help="boundary material: conductor or insulator"
+        "--boundary", default=None, help="boundary material: conductor (default) or insulator"
     )
     parser.add_argument("--rtol", type=float, default=1e-6, help="tunnel series tolerance")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    bem = parser.add_argument_group("boundary-element model (--model bem)")
+    bem.add_argument("--scene", metavar="FILE_OR_NAME",
+                     help="scene TOML file or shipped scene name "
+                          "(see `electrolocation scene list`)")
+    bem.add_argument("--dimension", default="2.5d", help="2.5d (point electrodes, default) or 2d")
+    bem.add_argument("--electrodes", default="ring",
+                     help="electrode model: ring (default), monopole or dipole (2d needs one of "
+                          "the last two)")
+    bem.add_argument("--panel-size", type=float, default=0.01, metavar="H",
+                     help="largest boundary panel (m), default 0.01")
+    bem.add_argument("--depth", type=float, metavar="H",
+                     help="finite water depth (m) with insulating surface and floor (2.5d)")
     sensor_arguments(parser)
     parser.set_defaults(handler=run)
+
+
+def _bem(args: argparse.Namespace):
+    from ..errors import ParameterError
+    from ..field.bem import BemModel
+    from ..scene import load_scene
+
+    for flag, value in (("--half-width", args.half_width), ("--radius", args.radius),
+                        ("--boundary", args.boundary)):
+        if value is not None:
+            raise ParameterError(flag, value, "the bem model takes its geometry from --scene")
+    if args.scene is None:
+        raise ParameterError("--scene", None, "--model bem needs --scene FILE_OR_NAME")
+    scene = load_scene(args.scene)
+    model = BemModel(scene, dimension=args.dimension, electrodes=args.electrodes,
+                     panel_size=args.panel_size, depth=args.depth)
+    return model, {
+        "scene": scene.name, "scene_source": args.scene, "dimension": model.dimension,
+        "electrodes": model.electrodes, "panel_size": args.panel_size,
+        "depth": args.depth, "frequency": scene.frequency,
+        "material_set": scene.material_set, "panels": model.panels.count,
+        "wavenumbers": model.rule.size, "quadrature": model.rule.description,
+    }
 
 
 def _model(args: argparse.Namespace):
@@ -50,34 +90,49 @@ def _model(args: argparse.Namespace):
     from ..field.analytic import make_model
 
     name = check_choice("--model", args.model, _MODELS)
+    if name == "bem":
+        return _bem(args)
+    for flag in ("scene", "depth"):  # other commands reuse this function without these options
+        if getattr(args, flag, None) is not None:
+            raise ParameterError(f"--{flag}", getattr(args, flag), "only for --model bem")
+    boundary = "conductor" if getattr(args, "boundary", None) is None else args.boundary
     if name == "tunnel":
         if args.radius is not None:
             raise ParameterError("--radius", args.radius, "the tunnel takes --half-width")
         half_width = 0.15 if args.half_width is None else args.half_width
-        return make_model(name, half_width=half_width, boundary=args.boundary, rtol=args.rtol), {
-            "half_width": half_width
+        return make_model(name, half_width=half_width, boundary=boundary, rtol=args.rtol), {
+            "boundary": boundary, "half_width": half_width
         }
     if name == "arena":
         if args.half_width is not None:
             raise ParameterError("--half-width", args.half_width, "the arena takes --radius")
         radius = 0.5 if args.radius is None else args.radius
-        return make_model(name, radius=radius, boundary=args.boundary), {"radius": radius}
+        return make_model(name, radius=radius, boundary=boundary), {
+            "boundary": boundary, "radius": radius}
     for flag, value in (("--half-width", args.half_width), ("--radius", args.radius)):
         if value is not None:
             raise ParameterError(flag, value, "the wall (on y = 0) takes no size")
-    return make_model(name, boundary=args.boundary), {}
+    return make_model(name, boundary=boundary), {"boundary": boundary}
 
 
 def run(args: argparse.Namespace) -> int:
     sensor = sensor_from_args(args)
-    model, sizes = _model(args)
+    model, parameters = _model(args)
     poses = np.array(args.pose, dtype=float)
-    images = model.image(sensor, poses)
+    extra = {}
+    if args.model == "bem":
+        from ..field.bem import in_phase
+
+        complex_image = model.complex_image(sensor, poses)
+        images = in_phase(complex_image, model.water_admittivity)
+        extra = {"images_quadrature": in_phase(-1j * complex_image, model.water_admittivity)}
+    else:
+        images = model.image(sensor, poses)
     if args.json:
         print_json(
             {
                 "model": args.model,
-                "parameters": {"boundary": args.boundary, **sizes},
+                "parameters": parameters,
                 "sensor": {
                     "receptors": sensor.receptors,
                     "radius": sensor.radius,
@@ -86,13 +141,20 @@ def run(args: argparse.Namespace) -> int:
                 "gamma": sensor.gamma,
                 "poses": poses,
                 "images": images,
-                "units": {"gamma": "rad", "poses": ["m", "m", "rad"], "images": "V"},
+                **extra,
+                "units": {"gamma": "rad", "poses": ["m", "m", "rad"], "images": "V",
+                          **({"images_quadrature": "V"} if extra else {})},
             }
         )
         return 0
     header = ["k", "gamma (deg)"] + [f"pose {i + 1} (mV)" for i in range(len(poses))]
-    print(f"{args.model} image, {args.boundary} boundary" + "".join(
-        f", {key} = {value:g} m" for key, value in sizes.items()))
+    if args.model == "bem":
+        print(f"bem image of scene {parameters['scene']!r} ({parameters['dimension']}, "
+              f"{parameters['electrodes']} electrodes, {parameters['panels']} panels, "
+              f"{parameters['wavenumbers']} wavenumbers): amplitude (in-phase) image")
+    else:
+        print(f"{args.model} image, {parameters['boundary']} boundary" + "".join(
+            f", {key} = {value:g} m" for key, value in parameters.items() if key != "boundary"))
     for i, pose in enumerate(poses):
         print(f"  pose {i + 1}: x = {pose[0]:g} m, y = {pose[1]:g} m, theta = {pose[2]:g} rad")
     print("  ".join(f"{h:>14}" for h in header))

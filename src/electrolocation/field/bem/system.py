@@ -1,0 +1,194 @@
+"""The scene-only part of the solver: one factorised boundary-integral system per wavenumber.
+
+With the perturbation written as a single layer ``u_s = S_k[φ]`` over all boundaries (normals
+from the material into the water), the flux condition gives on every boundary
+(``PHYSICS.md`` §4)::
+
+    (λ I + K_k*) φ = −∂u₀/∂n,   λ = (κ + 1) / (2(κ − 1)),   κ = γ_body / γ_water,
+
+collocated at the panel midpoints. The incident potential is ``u₀ = ũ₀ / γ_water`` with ``ũ₀`` a
+sum of real kernels, so the right-hand side is real and ``1/γ_water`` is applied at the end; the
+matrix is real unless some λ is complex.
+
+Perfect conductors are not a huge κ: ``½ I + K_k*`` (κ → ∞) is nearly singular for small k
+(its smallest eigenvalue, on the equilibrium density, is ≈ (ka)² ln(1/ka) for a disc of radius
+a) and singular at ``k = 0``, so discretisation errors would be amplified without bound. For
+``k > 0`` an infinitely tall conductor sits at the potential at infinity, so the total modal
+potential vanishes inside it; that is imposed through the interior Robin condition
+``∂u/∂n⁻ + η u = 0`` on the conductor's rows::
+
+    (½ I + K_k* + η S_k) φ = −∂u₀/∂n − η u₀,   η = 2π / perimeter (1/m),
+
+uniquely solvable for every ``k ≥ 0`` (a combined-field operator) and second kind, so it
+converges like the dielectric rows. For ``k = 0`` (the 2D problem, the ``n = 0`` mode of finite
+depth) each conductor floats instead: its potential ``V_c`` is one more unknown (the condition
+becomes ``∂u/∂n⁻ + η (u − V_c) = 0``, so ``u = V_c`` inside) and its net current ``∫ φ ds`` is
+zero (a bordered system)::
+
+    [ A    E ] [φ  ]   [b]        E[i, c] = −η_i for the rows of conductor c,
+    [ Wᵀ   0 ] [V_c] = [0],       W[l, c] = panel length h_l on conductor c.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ._expansion import flux_expanded, single_layer_expanded
+from ._kernels import incident, single_layer, system_matrix
+from .panels import Panels
+
+__all__ = ["ModalSystem", "assemble", "factorise", "perturbation", "solve_density"]
+
+
+@dataclass(frozen=True)
+class ModalSystem:
+    """One wavenumber's system, ready for batches of right-hand sides.
+
+    The matrix is LU-factorised once (LAPACK ``getrf``) and its inverse formed from the factors
+    (``getri``): a batch of poses is then one matrix product, which runs 1.6–2.5× faster here
+    than the pair of triangular solves of ``getrs`` with the same factors, at the same memory
+    (the factors are dropped). Complex inverses are kept as real and imaginary parts, since the
+    right-hand sides are real: two real products instead of one complex one with half its
+    multiplications by zero. The systems are second-kind (condition numbers of order 10–100),
+    so the inverse loses no accuracy that the factors would keep.
+    """
+
+    wavenumber: float
+    #: Real part of the inverse, shape ``(N + C, N + C)``.
+    inverse_real: np.ndarray
+    #: Imaginary part, or ``None`` for a real system.
+    inverse_imag: np.ndarray | None
+    #: Number of panels N (the system has N + number of floating conductors rows).
+    panels: int
+
+    @property
+    def size(self) -> int:
+        """Number of rows of the system."""
+        return int(self.inverse_real.shape[0])
+
+    @property
+    def nbytes(self) -> int:
+        """Memory held, bytes."""
+        extra = 0 if self.inverse_imag is None else self.inverse_imag.nbytes
+        return int(self.inverse_real.nbytes + extra)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """Solutions for real right-hand sides ``(P, N + C)``, shape ``(P, N + C)``."""
+        real = rhs @ self.inverse_real.T
+        if self.inverse_imag is None:
+            return real
+        return real + 1j * (rhs @ self.inverse_imag.T)
+
+
+def _floating(panels: Panels, wavenumber: float) -> list[int]:
+    if wavenumber > 0.0:
+        return []
+    return [i for i, body in enumerate(panels.bodies) if body.kind == "conductor"]
+
+
+def assemble(panels: Panels, wavenumber: float) -> np.ndarray:
+    """The collocation matrix (bordered for floating conductors when k = 0).
+
+    Dielectric rows hold ``λ I + K_k*``, conductor rows the single layer ``S_k``.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(N + C, N + C)``
+        Real if every dielectric λ is real, else complex; C floating conductors.
+    """
+    n = panels.count
+    floating = _floating(panels, wavenumber)
+    lam = panels.lam
+    dtype = float if np.all(lam.imag == 0.0) else complex
+    size = n + len(floating)
+    block = np.empty((n, n))
+    system_matrix(panels.kernel_data, panels.normal, panels.robin, float(wavenumber), block)
+    if floating or dtype is complex:
+        matrix = np.zeros((size, size), dtype=dtype)
+        matrix[:n, :n] = block
+    else:
+        matrix = block
+    matrix[np.arange(n), np.arange(n)] += lam if dtype is complex else lam.real
+    for column, index in enumerate(floating):
+        body = panels.bodies[index]
+        rows = slice(body.first, body.last)
+        matrix[rows, n + column] = -panels.robin[rows]  # … − η V_c: V_c the potential
+        matrix[n + column, rows] = panels.length[rows]
+    return matrix
+
+
+def factorise(panels: Panels, wavenumber: float) -> ModalSystem:
+    """Assemble, LU-factorise and invert the system of one wavenumber."""
+    matrix = assemble(panels, wavenumber)
+    lu, pivots = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
+    getri = scipy.linalg.get_lapack_funcs("getri", (lu,))
+    inverse, info = getri(lu, pivots, lwork=max(1, 64 * lu.shape[0]), overwrite_lu=True)
+    if info != 0:  # pragma: no cover - getrf would have flagged a singular matrix
+        raise np.linalg.LinAlgError(f"getri failed (info={info}) at k = {wavenumber:g}")
+    if np.iscomplexobj(inverse):
+        return ModalSystem(float(wavenumber), np.ascontiguousarray(inverse.real),
+                           np.ascontiguousarray(inverse.imag), panels.count)
+    return ModalSystem(float(wavenumber), inverse, None, panels.count)
+
+
+def solve_density(panels: Panels, system: ModalSystem, sources: np.ndarray,
+                  currents: np.ndarray, centres: np.ndarray | None = None,
+                  scale: float = 0.0) -> np.ndarray:
+    """Densities ``γ_water · φ`` for a batch of electrode sets.
+
+    Parameters
+    ----------
+    panels : Panels
+    system : ModalSystem
+    sources : numpy.ndarray, shape ``(P, J, 2)``
+    currents : numpy.ndarray, shape ``(J,)``
+    centres : numpy.ndarray, shape ``(P, 2)``, optional
+        Sensor centres: with ``scale`` (the radius in metres that holds every electrode), the
+        right-hand side uses the multipole expansion of :mod:`._expansion` for far panels.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(P, N)``
+        Real or complex, as the system.
+    """
+    n = panels.count
+    rhs = np.zeros((sources.shape[0], system.size))
+    if centres is None:
+        incident(panels.mid, panels.normal, panels.robin, sources, currents,
+                 system.wavenumber, rhs[:, :n])
+    else:
+        flux_expanded(panels.mid, panels.normal, panels.robin, sources, currents, centres,
+                      scale, system.wavenumber, rhs[:, :n])
+    density = system.solve(rhs)
+    return np.ascontiguousarray(density[:, :n])
+
+
+def perturbation(panels: Panels, system: ModalSystem, sources: np.ndarray,
+                 currents: np.ndarray, points: np.ndarray, centres: np.ndarray | None = None,
+                 scale: float = 0.0) -> np.ndarray:
+    """The modal perturbation ``γ_water · ũ_s`` at points, for a batch of electrode sets.
+
+    Parameters
+    ----------
+    sources : numpy.ndarray, shape ``(P, J, 2)``
+    currents : numpy.ndarray, shape ``(J,)``
+    points : numpy.ndarray, shape ``(P, M, 2)``
+    centres, scale : optional
+        Sensor centres ``(P, 2)`` and the radius (m) holding every electrode and point: far
+        panels then interact through the expansions of :mod:`._expansion`.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(P, M)``
+    """
+    density = solve_density(panels, system, sources, currents, centres, scale)
+    out = np.empty(points.shape[:2], dtype=density.dtype)
+    if centres is None:
+        single_layer(points, panels.kernel_data, system.wavenumber, density, out)
+    else:
+        single_layer_expanded(points, centres, scale, panels.kernel_data, system.wavenumber,
+                              density, out)
+    return out
