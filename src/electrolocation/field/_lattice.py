@@ -406,13 +406,21 @@ def image_family_sums(
             # Cheap first pass at L = min_terms: the size of the last Euler-Maclaurin term
             # (which scales like T**-8 for neutral quadrupolar image multipoles) predicts the
             # order that meets the tolerance. The image scale is taken from orders |l| <= 1.
+            # Only one side of the first lattice family is probed (the sides are of the same
+            # size), scaled by the number of sides: the prediction only picks where to start,
+            # the tolerance is then checked on the full estimate (and L raised if needed).
             probe = 0.0
+            sides = 0
+            for f in range(n_fam):
+                if families[f, 2] > 0.0:
+                    sides += 2
             for f in range(n_fam):
                 period = families[f, 2]
                 if period > 0.0:
-                    for side in (1.0, -1.0):
-                        probe += _side_error(px, py, cx, cy, q, families[f, 0], families[f, 1],
-                                             period, min_terms + 0.5, side, work[0])
+                    probe = sides * _side_error(px, py, cx, cy, q, families[f, 0],
+                                                families[f, 1], period, min_terms + 0.5, 1.0,
+                                                work[0])
+                    break
             scale0 = 0.0
             for k in range(m):
                 scale0 = max(scale0, abs(near[k]))
@@ -441,7 +449,9 @@ def image_family_sums(
                 worst = max(worst, errs[k])
             if fixed_terms >= 0 or worst <= rtol * scale or big_l >= top:
                 break
-            target = big_l + 1
+            # the last Euler-Maclaurin term scales like T**-8: jump to the predicted order
+            ratio = (worst / (rtol * scale)) ** 0.125
+            target = min(top, max(big_l + 1, math.ceil((big_l + 0.5) * ratio - 0.5)))
         for k in range(m):
             image[n, k] = near[k] + tail[k]
         terms[n] = big_l
