@@ -21,6 +21,7 @@ import numpy as np
 from ._validation import check_choice, check_nonnegative, check_positive
 
 __all__ = [
+    "PERFECT_CONDUCTOR_CONTRAST",
     "PRESETS",
     "TABLE_4_2",
     "VACUUM_PERMITTIVITY",
@@ -30,6 +31,10 @@ __all__ = [
 
 #: Vacuum permittivity ε₀ in F/m.
 VACUUM_PERMITTIVITY = 8.8541878128e-12
+
+#: Default |κ| = |γ_obstacle / γ_water| from which the numerical models treat an obstacle as a
+#: perfect conductor (aluminium and steel in tap water are at 1e8–1e9).
+PERFECT_CONDUCTOR_CONTRAST = 1e6
 
 
 @dataclass(frozen=True)

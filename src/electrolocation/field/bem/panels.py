@@ -34,15 +34,13 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..._validation import check_positive
-from ...materials import Material
+from ...materials import PERFECT_CONDUCTOR_CONTRAST, Material
 from ...scene.obstacle import Circle, Ellipse, Obstacle
 from ...scene.scene import Scene
 from ._kernels import gauss_rule
 
 __all__ = ["PERFECT_CONDUCTOR_CONTRAST", "Body", "Panels", "discretise"]
 
-#: Default |κ| from which an obstacle is a perfect conductor.
-PERFECT_CONDUCTOR_CONTRAST = 1e6
 
 
 @dataclass(frozen=True)

@@ -26,13 +26,12 @@ from shapely.geometry.polygon import orient
 
 from ..._validation import check_positive
 from ...errors import ParameterError
+from ...materials import PERFECT_CONDUCTOR_CONTRAST
 from ...scene.obstacle import Circle, Ellipse
 from ...scene.scene import Scene
 
 __all__ = ["PERFECT_CONDUCTOR_CONTRAST", "FemBody", "FemMesh", "mesh_scene"]
 
-#: |κ| from which an obstacle is a perfect conductor (the rule the BEM uses too).
-PERFECT_CONDUCTOR_CONTRAST = 1e6
 
 
 @dataclass(frozen=True)
