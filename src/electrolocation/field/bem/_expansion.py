@@ -39,8 +39,8 @@ import math
 import numba
 import numpy as np
 
-from ._bessel import k0, k0_xk1, x_k1
-from ._kernels import _CUT, _INV_2PI, FAR_MIDPOINT, NEAR, _slp
+from ._bessel import k0_xk1
+from ._kernels import _CUT, _INV_2PI, FAR_MIDPOINT, NEAR, _slp, direct_incident
 
 __all__ = ["FAR", "MAX_KR", "ORDER", "flux_expanded", "single_layer_expanded"]
 
@@ -151,20 +151,7 @@ def flux_expanded(mid, normal, robin, electrodes, currents, centres, scale, k, o
             dy = mid[i, 1] - cy
             r = math.sqrt(dx * dx + dy * dy)
             if not expand or r < FAR * scale:
-                total = 0.0
-                for j in range(n_electrodes):
-                    ux = mid[i, 0] - electrodes[p, j, 0]
-                    uy = mid[i, 1] - electrodes[p, j, 1]
-                    r2 = ux * ux + uy * uy
-                    rj = math.sqrt(r2)
-                    if k > 0.0 and k * rj > _CUT:
-                        continue
-                    f = x_k1(k * rj) if k > 0.0 else 1.0
-                    total += currents[j] * f * (ux * normal[i, 0] + uy * normal[i, 1]) / r2
-                    if robin[i] != 0.0:
-                        total -= robin[i] * currents[j] * (k0(k * rj) if k > 0.0
-                                                           else -math.log(rj))
-                out[p, i] = _INV_2PI * total
+                out[p, i] = direct_incident(i, p, mid, normal, robin, electrodes, currents, k)
                 continue
             if k * (r - scale) > _CUT:
                 out[p, i] = 0.0

@@ -239,6 +239,25 @@ def _row(i, n, pan, normal, robin, k, log_k, out):
         _pair(i, j, pan, normal, robin, k, log_k, out)
 
 
+@numba.njit(cache=True, inline="always")
+def direct_incident(i, p, mid, normal, robin, electrodes, currents, k):
+    """One right-hand-side entry summed directly over the electrodes (see :func:`incident`)."""
+    total = 0.0
+    eta = robin[i]
+    for j in range(electrodes.shape[1]):
+        dx = mid[i, 0] - electrodes[p, j, 0]
+        dy = mid[i, 1] - electrodes[p, j, 1]
+        r2 = dx * dx + dy * dy
+        r = math.sqrt(r2)
+        if k > 0.0 and k * r > _CUT:
+            continue
+        f = x_k1(k * r) if k > 0.0 else 1.0
+        total += currents[j] * f * (dx * normal[i, 0] + dy * normal[i, 1]) / r2
+        if eta != 0.0:
+            total -= eta * currents[j] * (k0(k * r) if k > 0.0 else -math.log(r))
+    return _INV_2PI * total
+
+
 @numba.njit(cache=True, parallel=True)
 def incident(mid, normal, robin, electrodes, currents, k, out):
     """Right-hand sides times γ_water: ``−∂ũ₀/∂n − η ũ₀`` (η = ``robin``, 0 on dielectrics).
@@ -247,23 +266,9 @@ def incident(mid, normal, robin, electrodes, currents, k, out):
     """
     n_poses = electrodes.shape[0]
     n = mid.shape[0]
-    n_electrodes = electrodes.shape[1]
     for p in numba.prange(n_poses):
         for i in range(n):
-            total = 0.0
-            eta = robin[i]
-            for j in range(n_electrodes):
-                dx = mid[i, 0] - electrodes[p, j, 0]
-                dy = mid[i, 1] - electrodes[p, j, 1]
-                r2 = dx * dx + dy * dy
-                r = math.sqrt(r2)
-                if k > 0.0 and k * r > _CUT:
-                    continue
-                f = x_k1(k * r) if k > 0.0 else 1.0
-                total += currents[j] * f * (dx * normal[i, 0] + dy * normal[i, 1]) / r2
-                if eta != 0.0:
-                    total -= eta * currents[j] * (k0(k * r) if k > 0.0 else -math.log(r))
-            out[p, i] = _INV_2PI * total
+            out[p, i] = direct_incident(i, p, mid, normal, robin, electrodes, currents, k)
 
 
 @numba.njit(cache=True, parallel=True)
