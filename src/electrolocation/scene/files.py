@@ -17,10 +17,16 @@ A scene file (see ``docs/solver.md`` for the full format and examples)::
 Every table is checked: unknown keys are rejected with the nearest valid key, values are checked
 for type and range, and every error names the file, the key (``obstacle[1].radius``) and the
 value. Relative ``file`` paths of ``[[bitmap]]`` entries are relative to the scene file.
+
+Material roles let one geometry serve several material cases: a ``[roles]`` table maps role
+names to materials (``left = "aluminium"``), obstacles name a role as their ``material``, and
+:func:`load_scene` (or a scenario's ``environment.roles``) can reassign roles without editing the
+file — e.g. the same corridor all conducting, all insulating, or conducting on one side only.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Callable, Mapping
 from importlib import resources
@@ -42,8 +48,8 @@ else:  # pragma: no cover
 __all__ = ["SHAPE_KEYS", "load_scene", "parse_scene", "shipped_scenes"]
 
 _TOP_KEYS = ("name", "description", "frequency", "material_set", "water", "materials",
-             "obstacle", "bitmap")
-_COMMON_KEYS = ("shape", "name", "material", "perfect_conductor")
+             "roles", "obstacle", "bitmap")
+_COMMON_KEYS = ("shape", "name", "material", "perfect_conductor", "panel_size")
 #: Keys of each obstacle shape, beyond ``shape``, ``name``, ``material``, ``perfect_conductor``.
 SHAPE_KEYS = {
     "rectangle": ("x", "y", "angle"),
@@ -177,7 +183,7 @@ def _obstacle(table: _Table, material: Material) -> Obstacle:
         raise table.error("shape", f"unknown shape (valid: {', '.join(SHAPE_KEYS)}){suggestion}")
     table.reject_unknown(_COMMON_KEYS + SHAPE_KEYS[shape], f"a {shape}")
     table.require(_REQUIRED[shape], f"a {shape}")
-    for key in ("radius", "thickness", "angle"):
+    for key in ("radius", "thickness", "angle", "panel_size"):
         table.number(key)  # type check before the builder sees it
     name = table.text("name", "")
     flag = table.flag("perfect_conductor")
@@ -199,7 +205,11 @@ def _obstacle(table: _Table, material: Material) -> Obstacle:
                                                 material, name or "tank wall",
                                                 perfect_conductor=flag),
     }
-    return _call(table, makers[shape])
+    obstacle = _call(table, makers[shape])
+    size = table.number("panel_size")
+    if size is None:
+        return obstacle
+    return _call(table, lambda: dataclasses.replace(obstacle, panel_size=size))
 
 
 def _bitmaps(table: _Table, material: Material, base: Path | None) -> tuple[Obstacle, ...]:
@@ -223,8 +233,25 @@ def _array_of_tables(top: _Table, name: str) -> list[_Table]:
     return [_Table(top.source, f"{name}[{i}]", entry) for i, entry in enumerate(entries)]
 
 
+def _roles(top: _Table, custom: Mapping[str, Material], material_set: str,
+           overrides: Mapping[str, object]) -> dict[str, Material]:
+    declared = top.raw("roles", {})
+    if not isinstance(declared, Mapping):
+        raise top.error("roles", "must be a table of role = material")
+    for role in overrides:
+        if role not in declared:
+            names = sorted(declared)
+            hint = closest(str(role), names)
+            suggestion = f"; did you mean {hint!r}?" if hint else ""
+            raise ConfigError(top.source, f"roles.{role}",
+                              f"no such material role (the scene has: {', '.join(names) or 'none'})"
+                              f"{suggestion}")
+    table = _Table(top.source, "roles", {**declared, **overrides})
+    return {role: _material(table, role, custom, material_set) for role in table.data}
+
+
 def parse_scene(data: Mapping[str, object], *, source: str = "<scene>",
-                base: Path | None = None) -> Scene:
+                base: Path | None = None, roles: Mapping[str, object] | None = None) -> Scene:
     """Build a :class:`Scene` from the parsed contents of a scene file.
 
     Parameters
@@ -235,6 +262,8 @@ def parse_scene(data: Mapping[str, object], *, source: str = "<scene>",
         Name of the file, for error messages.
     base : pathlib.Path, optional
         Folder that relative bitmap paths are relative to.
+    roles : mapping, optional
+        Material for some of the file's ``[roles]`` (a material name or a table).
 
     Raises
     ------
@@ -252,6 +281,7 @@ def parse_scene(data: Mapping[str, object], *, source: str = "<scene>",
     materials = _Table(source, "materials", top.raw("materials", {}))
     for key, spec in materials.data.items():
         custom[key] = _material_table(_Table(source, f"materials.{key}", spec), key)
+    custom.update(_roles(top, dict(custom), material_set, roles or {}))
     water = _material(top, "water", custom, material_set, default="water")
     obstacles: list[Obstacle] = []
     for table in _array_of_tables(top, "obstacle"):
@@ -273,7 +303,7 @@ def shipped_scenes() -> list[str]:
     return sorted(p.name[:-5] for p in _shipped().iterdir() if p.name.endswith(".toml"))
 
 
-def load_scene(source: str | Path) -> Scene:
+def load_scene(source: str | Path, *, roles: Mapping[str, object] | None = None) -> Scene:
     """Load a scene from a TOML file or by the name of a shipped scene.
 
     Parameters
@@ -281,6 +311,8 @@ def load_scene(source: str | Path) -> Scene:
     source : str or pathlib.Path
         A path to a ``.toml`` file, or a shipped name such as ``"plates-tunnel"``
         (see :func:`shipped_scenes`).
+    roles : mapping, optional
+        Reassign the scene's material roles, e.g. ``{"left": "wood"}``.
 
     Raises
     ------
@@ -301,13 +333,14 @@ def load_scene(source: str | Path) -> Scene:
             raise UnknownNameError("scene", str(source), names, closest(str(source), names))
         with resources.as_file(_shipped()) as folder:
             entry = Path(folder) / f"{source}.toml"
-            return _parse_bytes(entry.read_bytes(), f"{source} (shipped)", Path(folder))
-    return _parse_bytes(text, label, base)
+            return _parse_bytes(entry.read_bytes(), f"{source} (shipped)", Path(folder), roles)
+    return _parse_bytes(text, label, base, roles)
 
 
-def _parse_bytes(text: bytes, label: str, base: Path) -> Scene:
+def _parse_bytes(text: bytes, label: str, base: Path,
+                 roles: Mapping[str, object] | None = None) -> Scene:
     try:
         data = tomllib.loads(text.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(label, "", f"not valid TOML: {error}") from None
-    return parse_scene(data, source=label, base=base)
+    return parse_scene(data, source=label, base=base, roles=roles)

@@ -145,6 +145,10 @@ class Obstacle:
         Treat the obstacle as a perfect (floating) conductor whatever its material (``True``),
         never (``False``), or when its admittivity contrast with the water is at least 10⁶
         (``None``, the default; see :mod:`electrolocation.field.bem.panels`).
+    panel_size : float, optional
+        Largest boundary panel (m) for this obstacle, overriding the solver's ``panel_size``
+        (e.g. coarse panels on the far walls of a tank); obstacles merged into one body use the
+        smallest of their sizes.
     """
 
     geometry: Polygon
@@ -152,6 +156,7 @@ class Obstacle:
     name: str = ""
     outline: Circle | Ellipse | None = None
     perfect_conductor: bool | None = field(default=None)
+    panel_size: float | None = None
 
     def __post_init__(self) -> None:
         label = f"obstacle {self.name!r}" if self.name else "obstacle"
@@ -160,6 +165,8 @@ class Obstacle:
             raise ParameterError("material", self.material, "must be a Material")
         if self.perfect_conductor not in (None, True, False):
             raise ParameterError("perfect_conductor", self.perfect_conductor, "must be a bool")
+        if self.panel_size is not None:
+            object.__setattr__(self, "panel_size", check_positive("panel_size", self.panel_size))
         if isinstance(self.outline, Circle):
             check_positive("radius", self.outline.radius)
         elif isinstance(self.outline, Ellipse):
@@ -177,4 +184,5 @@ class Obstacle:
         """The obstacle reflected in the x axis (y → −y)."""
         geometry = shapely.transform(self.geometry, lambda xy: xy * np.array([1.0, -1.0]))
         outline = None if self.outline is None else self.outline.mirrored()
-        return Obstacle(geometry, self.material, self.name, outline, self.perfect_conductor)
+        return Obstacle(geometry, self.material, self.name, outline, self.perfect_conductor,
+                        self.panel_size)

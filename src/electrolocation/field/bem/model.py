@@ -156,11 +156,12 @@ class BemModel:
         """Thin insulators need panels finer than their thickness (docs/solver.md)."""
         for body in self._panels.bodies:
             thickness = 2 * body.geometry.area / body.geometry.length  # a strip's thickness
+            size = body.panel_size or self._panel_size
             if body.kind == "dielectric" and abs(body.contrast) < 0.1 and (
-                    thickness < THIN_INSULATOR * self._panel_size):
+                    thickness < THIN_INSULATOR * size):
                 warnings.warn(
                     f"insulating obstacle {body.label} is about {1e3 * thickness:.3g} mm thick, "
-                    f"less than {THIN_INSULATOR:g} panels of {1e3 * self._panel_size:.3g} mm: the "
+                    f"less than {THIN_INSULATOR:g} panels of {1e3 * size:.3g} mm: the "
                     "single-layer formulation can be inaccurate for thin insulators (3–5 % of "
                     "the image of a 1.2 cm board at 5 mm panels, docs/solver.md); use "
                     f"panel_size ≤ {1e3 * thickness / THIN_INSULATOR:.2g} mm",

@@ -62,6 +62,8 @@ class Body:
     first: int
     last: int
     geometry: Polygon
+    #: Largest panel length used on this body, m.
+    panel_size: float = 0.0
 
     @property
     def label(self) -> str:
@@ -252,6 +254,8 @@ def _classify(obstacle: Obstacle, scene: Scene, threshold: float) -> tuple[str, 
     forced = obstacle.perfect_conductor
     if forced or (forced is None and abs(kappa) >= threshold):
         return "conductor", kappa, 0.5
+    if abs(kappa - 1.0) <= 1e-12:
+        return "dielectric", kappa, complex("inf")  # invisible: dropped by the caller
     return "dielectric", kappa, (kappa + 1.0) / (2.0 * (kappa - 1.0))
 
 
@@ -263,7 +267,7 @@ def discretise(scene: Scene, panel_size: float,
     ----------
     scene : Scene
     panel_size : float
-        Largest panel length in metres.
+        Largest panel length in metres (an obstacle's own ``panel_size`` overrides it).
     perfect_conductor_contrast : float, default 10⁶
         ``|κ|`` from which an obstacle counts as a perfect conductor (unless it says otherwise).
 
@@ -281,11 +285,13 @@ def discretise(scene: Scene, panel_size: float,
         kind, kappa, lam = _classify(obstacle, scene, threshold)
         if kind == "dielectric" and abs(kappa - 1.0) <= 1e-12:
             continue
+        size = min(panel_size if scene.obstacles[i].panel_size is None
+                   else scene.obstacles[i].panel_size for i in indices)
         if len(indices) == 1 and obstacle.outline is not None:
-            parts = [_curved_ring(obstacle.outline, panel_size)]
+            parts = [_curved_ring(obstacle.outline, size)]
         else:
-            parts = [_flat_ring(np.asarray(geometry.exterior.coords), panel_size)]
-            parts += [_flat_ring(np.asarray(h.coords), panel_size) for h in geometry.interiors]
+            parts = [_flat_ring(np.asarray(geometry.exterior.coords), size)]
+            parts += [_flat_ring(np.asarray(h.coords), size) for h in geometry.interiors]
         rings.extend(parts)
         last = first + sum(len(r.length) for r in parts)
         owner.append(np.full(last - first, len(bodies)))
@@ -293,6 +299,7 @@ def discretise(scene: Scene, panel_size: float,
             names=tuple(scene.obstacles[i].name or f"obstacle {i}" for i in indices),
             material=obstacle.material, kind=kind, contrast=complex(kappa), lam=complex(lam),
             enclosure=len(geometry.interiors) > 0, first=first, last=last, geometry=geometry,
+            panel_size=size,
         ))
         first = last
     if not rings:
