@@ -2,7 +2,8 @@
 
 All trajectories advance together, one control period per step, with NumPy over the batch (no
 Python loop per trajectory). A trajectory stops when any part of the sensor disc touches a
-boundary (clearance ≤ 0); its later samples are NaN.
+boundary (clearance ≤ 0), or when it crosses the finish line ``x = finish_x`` if one is given (the
+end of a corridor); its later samples are NaN.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
-from .._validation import as_finite_array, check_positive
+from .._validation import as_finite_array, check_positive, check_real
 from ..control.feedback import StaticFeedback
 from ..field.base import FieldModel
 from ..sensor import RingSensor
@@ -37,6 +38,7 @@ class Trajectories:
     clearance : ndarray, shape ``(T, N)`` — gap between the sensor disc and the boundary, m
     images : ndarray, shape ``(T, N, m)`` or None — electric images, V
     collided : ndarray of bool, shape ``(N,)``
+    finished : ndarray of bool, shape ``(N,)`` — crossed the finish line (all False without one)
     """
 
     time: np.ndarray
@@ -47,6 +49,11 @@ class Trajectories:
     clearance: np.ndarray
     images: np.ndarray | None
     collided: np.ndarray
+    finished: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.finished is None:
+            object.__setattr__(self, "finished", np.zeros_like(self.collided, dtype=bool))
 
     @property
     def count(self) -> int:
@@ -65,6 +72,7 @@ class Trajectories:
             clearance=self.clearance[:, index],
             images=None if self.images is None else self.images[:, index],
             collided=self.collided[index],
+            finished=self.finished[index],
         )
 
 
@@ -84,6 +92,8 @@ class ClosedLoop:
         The desired steady state, for the actual relative states and the metrics.
     control_period : float
         Seconds between samples (the control rate is its inverse).
+    finish_x : float, optional
+        A trajectory ends (``finished``) at the first sample with ``x ≥ finish_x`` (m).
     """
 
     model: FieldModel
@@ -93,11 +103,14 @@ class ClosedLoop:
     vehicle: Unicycle
     reference: Reference
     control_period: float = 0.05
+    finish_x: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
             self, "control_period", check_positive("control_period", self.control_period)
         )
+        if self.finish_x is not None:
+            object.__setattr__(self, "finish_x", check_real("finish_x", self.finish_x))
 
     def simulate(
         self,
@@ -134,6 +147,7 @@ class ClosedLoop:
         current = start.copy()
         active = np.ones(n, dtype=bool)
         collided = np.zeros(n, dtype=bool)
+        finished = np.zeros(n, dtype=bool)
         with tqdm(total=samples, desc=description, disable=not progress, delay=2.0,
                   unit="step", leave=False) as bar:
             for k in range(samples):
@@ -143,6 +157,10 @@ class ClosedLoop:
                 hit = np.flatnonzero(active)[gap <= 0.0]
                 collided[hit] = True
                 active[hit] = False
+                if self.finish_x is not None:
+                    done = np.flatnonzero(active & (current[:, 0] >= self.finish_x))
+                    finished[done] = True
+                    active[done] = False
                 if not active.any():
                     bar.update(samples - k)
                     break
@@ -171,4 +189,5 @@ class ClosedLoop:
             clearance=clearance,
             images=images,
             collided=collided,
+            finished=finished,
         )

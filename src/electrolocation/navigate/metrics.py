@@ -32,36 +32,45 @@ def trajectory_metrics(
     -------
     list of dict
         Per trajectory: ``initial_pose`` ``[x, y, θ]``, ``collided``, ``collision_time`` (s or
-        None), ``min_clearance`` (m), ``final_lateral_error`` (m), ``final_heading_error``
-        (rad), ``settling_time`` (s, or None if it never settles or collides) and
-        ``steady_state_offset`` (m, mean lateral error over the last ``window``; None if
-        collided). Errors are relative to the reference steady state.
+        None), ``finished`` (crossed the finish line), ``end_time`` (s, the last sample),
+        ``min_clearance`` (m), ``final_lateral_error`` (m), ``final_heading_error`` (rad),
+        ``settling_time`` (s, or None if it never settles or collides) and
+        ``steady_state_offset`` (m, mean lateral error over the last ``window`` of the
+        trajectory; None if collided). Errors are relative to the reference steady state at
+        the trajectory's last sample; they are None where the actual states are undefined
+        (a reference of kind ``"none"``, as in an obstacle field).
     """
     time = trajectories.time
-    tail = time >= time[-1] - window - 1e-12
     results = []
     for i in range(trajectories.count):
         states = trajectories.states[:, i]
-        valid = np.isfinite(states[:, 0])
-        last = int(np.flatnonzero(valid)[-1])
+        last = int(np.flatnonzero(np.isfinite(trajectories.poses[:, i, 0]))[-1])
         collided = bool(trajectories.collided[i])
-        inside = (np.abs(states[:, 0]) < lateral_tolerance) & (
-            np.abs(states[:, 1]) < heading_tolerance
+        row = {
+            "initial_pose": trajectories.poses[0, i].tolist(),
+            "collided": collided,
+            "collision_time": float(time[last]) if collided else None,
+            "finished": bool(trajectories.finished[i]),
+            "end_time": float(time[last]),
+            "min_clearance": float(np.nanmin(trajectories.clearance[:, i])),
+            "final_lateral_error": None,
+            "final_heading_error": None,
+            "settling_time": None,
+            "steady_state_offset": None,
+        }
+        results.append(row)
+        if not np.all(np.isfinite(states[last])):
+            continue  # no reference here (an obstacle field), or the pose left the reference
+        upto = slice(0, last + 1)
+        inside = (np.abs(states[upto, 0]) < lateral_tolerance) & (
+            np.abs(states[upto, 1]) < heading_tolerance
         )
-        settling = None
         if not collided and inside[-1]:
             outside = np.flatnonzero(~inside)
-            settling = float(time[outside[-1] + 1]) if outside.size else float(time[0])
-        results.append(
-            {
-                "initial_pose": trajectories.poses[0, i].tolist(),
-                "collided": collided,
-                "collision_time": float(time[last]) if collided else None,
-                "min_clearance": float(np.nanmin(trajectories.clearance[:, i])),
-                "final_lateral_error": float(states[last, 0]),
-                "final_heading_error": float(states[last, 1]),
-                "settling_time": settling,
-                "steady_state_offset": None if collided else float(np.mean(states[tail, 0])),
-            }
-        )
+            row["settling_time"] = float(time[outside[-1] + 1]) if outside.size else float(time[0])
+        tail = (time >= time[last] - window - 1e-12) & (time <= time[last])
+        row["final_lateral_error"] = float(states[last, 0])
+        row["final_heading_error"] = float(states[last, 1])
+        if not collided:
+            row["steady_state_offset"] = float(np.nanmean(states[tail, 0]))
     return results

@@ -14,7 +14,7 @@ import numpy as np
 from .._validation import check_choice, check_positive
 from ..geometry import Pose, wrap_angle
 
-__all__ = ["CircleReference", "LineReference", "Reference"]
+__all__ = ["CircleReference", "LineReference", "NoReference", "Reference"]
 
 
 class Reference:
@@ -88,3 +88,22 @@ class CircleReference(Reference):
 
     def turn_rate(self, speed: float) -> float:
         return self._sign * speed / self.radius
+
+
+@dataclass(frozen=True)
+class NoReference(Reference):
+    """No steady state (an obstacle field with many co-existing loci, §4.3.3): the actual
+    relative states are undefined (NaN) and only the estimates are meaningful.
+
+    ``point`` is the pose the estimator was designed at, reported as the operating point.
+    """
+
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def states(self, poses: np.ndarray) -> np.ndarray:
+        poses = np.asarray(poses, dtype=float)
+        return np.full((*poses.shape[:-1], 2), np.nan)
+
+    @property
+    def operating_point(self) -> Pose:
+        return Pose(*self.point)
