@@ -238,9 +238,18 @@ class Design:
         """Designed state-extraction functions ``Σ_i C†_ji F_i(γ_k)`` (Eq. 3.5), ``(2, m)``."""
         return self.C_pinv @ self.basis.functions
 
-    def estimator(self, kind: str = "designed") -> Estimator:
-        """An estimator with the chosen extraction functions (see the module notes)."""
+    def estimator(self, kind: str = "designed",
+                  orders: tuple[int, int] | None = None) -> Estimator:
+        """An estimator with the chosen extraction functions (see the module notes).
+
+        ``orders`` overrides the harmonic orders ``(n_y, n_θ)`` of the sinusoidal and mixed
+        extractions (default ``(1, 2)``, and ``(1, 4)`` for mixed as in §3.6.2). With
+        absolute-valued images in a mixed tunnel, ``sin 4γ``'s heading estimate changes sign
+        across the tunnel while ``sin 2γ``'s does not (``docs/environments.md``).
+        """
         check_choice("extraction", kind, EXTRACTIONS)
+        if orders is not None and kind == "designed":
+            raise ParameterError("orders", orders, "only for the sinusoidal and mixed extractions")
         if kind == "designed":
             weights = self.extraction * self.basis.delta_gamma
         else:
@@ -249,7 +258,11 @@ class Design:
                     "the 'mixed' extraction works on absolute-valued images: design with "
                     "rectify=True (§3.6.2)"
                 )
-            orders = (1, 4) if self.rectify else (1, 2)
+            if orders is None:
+                orders = (1, 4) if self.rectify else (1, 2)
+            elif len(orders) != 2 or any(int(n) != n or n < 1 for n in orders):
+                raise ParameterError("orders", orders, "must be two positive integers")
+            orders = tuple(int(n) for n in orders)
             gamma = self.basis.gamma
             raw = np.array([np.sin(order * gamma) for order in orders]) * self.basis.delta_gamma
             gain = raw @ self.jacobian

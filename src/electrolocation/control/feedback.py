@@ -12,6 +12,7 @@ System objects (plant, closed loop, poles) come from python-control.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,11 +20,12 @@ import numpy as np
 import control
 
 from .._validation import check_nonnegative, check_positive, check_real
-from ..errors import ParameterError, StabilityWarning
+from ..errors import DesignError, ParameterError, StabilityWarning
 
 __all__ = [
     "Gains",
     "StaticFeedback",
+    "calibrated_gains",
     "closed_loop",
     "closed_loop_matrix",
     "gains_from_poles",
@@ -101,6 +103,49 @@ def real_root_gains(speed: float, k_theta: float) -> Gains:
     if k_theta >= 0.0:
         raise ParameterError("k_theta", k_theta, "must be negative for a stable double pole")
     return Gains(k_y=-(k_theta**2) / (4.0 * speed), k_theta=k_theta)
+
+
+def calibrated_gains(
+    nominal: Gains, estimates: Callable[[np.ndarray], np.ndarray], point: np.ndarray, *,
+    lateral_step: float = 1e-4, heading_step: float = 1e-4,
+) -> tuple[Gains, np.ndarray]:
+    """Gains that give the ``nominal`` loop where the estimator is not calibrated (§3.6.2).
+
+    Near a settled pose ``point`` the estimates respond as ``q̂ ≈ J (q − q*)``; the command
+    ``K q̂`` is then ``K J (q − q*)``, so ``K = K_nominal J⁻¹`` restores the nominal closed loop.
+    For an all-insulating tunnel and conductor-designed estimates ``J ≈ −I`` and this is the
+    sign change of §3.6.1; for a mixed tunnel and the absolute-image strategy, ``J`` has a
+    negative θ entry of about 90 (``docs/environments.md``).
+
+    Parameters
+    ----------
+    nominal : Gains
+    estimates : callable
+        Poses ``(N, 3)`` → estimates ``(N, 2)``.
+    point : array_like, shape ``(3,)``
+        The settled pose ``(x, y*, θ*)`` about which to linearise.
+    lateral_step, heading_step : float
+        Central-difference steps, m and rad.
+
+    Returns
+    -------
+    (Gains, ndarray)
+        The calibrated gains and ``J``, shape ``(2, 2)`` (rows ŷ, θ̂; columns y, θ).
+    """
+    point = np.asarray(point, dtype=float).reshape(3)
+    steps = (check_positive("lateral_step", lateral_step),
+             check_positive("heading_step", heading_step))
+    probes = np.repeat(point[None, :], 4, axis=0)
+    for state, step in enumerate(steps):
+        probes[2 * state, 1 + state] += step
+        probes[2 * state + 1, 1 + state] -= step
+    values = np.asarray(estimates(probes), dtype=float)
+    J = np.column_stack([(values[2 * j] - values[2 * j + 1]) / (2 * steps[j]) for j in range(2)])
+    if not np.all(np.isfinite(J)) or abs(np.linalg.det(J)) <= 1e-12 * np.linalg.norm(J) ** 2:
+        raise DesignError(f"the estimates do not observe both states at {point.tolist()}: "
+                          f"J = {J.tolist()}")
+    gains = nominal.as_array() @ np.linalg.inv(J)
+    return Gains(float(gains[0]), float(gains[1])), J
 
 
 def insulating_gains(gains: Gains, magnitude: float = 2.0) -> Gains:
