@@ -6,6 +6,9 @@ Scene: the shipped ``cluttered-corridor`` (walls 2.4 m long, a block, a wedge, t
 * set-up time (assembly and factorisation for every wavenumber) in ``2.5d`` and ``2d``;
 * images per second for a batch of random poses (seeded; every sensor disc at least 2 cm from
   the obstacles), ``2.5d`` with the ring sensor and ``2d`` with the dipole electrodes;
+* the time of one call with the few poses of a navigation step (1 and 6), with single-threaded
+  BLAS for small batches (the default, ``bem.model.SERIAL_BLAS_BELOW``) and with threaded BLAS,
+  alternating in one run;
 * the same 2D image from the finite-element reference at matched accuracy: both are compared
   with a converged BEM solution (2.5 mm panels, checked against a fine FEM solution), the FEM
   mesh is refined until its error is at most 1 % of the image's peak-to-peak variation, and its
@@ -112,6 +115,25 @@ def main() -> None:
     print(f"2.5d: set-up {setup:.2f} s (median of {max(1, args.repeats // 2)}); "
           f"{count} poses in {seconds:.3f} s → {count / seconds:,.0f} poses/s "
           f"(median of {args.repeats})")
+
+    from electrolocation.field.bem import model as bem_model
+
+    default_limit = bem_model.SERIAL_BLAS_BELOW
+    for size in (1, 6):
+        few = poses[:size]
+        timings = {"serial BLAS": [], "threaded BLAS": []}
+        for _ in range(3 * args.repeats):
+            for label, limit in (("serial BLAS", default_limit), ("threaded BLAS", 0)):
+                bem_model.SERIAL_BLAS_BELOW = limit
+                start = time.perf_counter()
+                model.image(sensor, few)
+                timings[label].append(time.perf_counter() - start)
+        bem_model.SERIAL_BLAS_BELOW = default_limit
+        serial, threaded = (float(np.median(timings[k])) for k in timings)
+        results[f"call_{size}_poses_s"] = {"serial_blas": serial, "threaded_blas": threaded}
+        print(f"2.5d, {size} pose(s) per call: {1e3 * serial:.1f} ms with serial BLAS, "
+              f"{1e3 * threaded:.1f} ms with threaded BLAS ({threaded / serial:.2f}x; medians "
+              f"of {3 * args.repeats}, alternating)")
 
     setup2, planar = median_time(lambda: BemModel(scene, dimension="2d", electrodes="dipole"),
                                  args.repeats)

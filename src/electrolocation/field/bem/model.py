@@ -19,6 +19,7 @@ import time
 import warnings
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..._validation import as_finite_array, check_choice, check_positive
 from ...errors import AccuracyWarning, GeometryError, ParameterError
@@ -42,6 +43,8 @@ RESOLUTION = 1.0
 _INSULATING = 1e-3
 #: Insulating bodies thinner than this many panel lengths get an AccuracyWarning.
 THIN_INSULATOR = 3.0
+#: Batches of fewer poses than this evaluate with single-threaded BLAS (see ``_evaluate``).
+SERIAL_BLAS_BELOW = 64
 
 
 def in_phase(image: np.ndarray, water_admittivity: complex) -> np.ndarray:
@@ -310,6 +313,15 @@ class BemModel:
         out = np.zeros(points.shape[:2], dtype=complex)
         if self._panels.count == 0:
             return out
+        # For a few poses the products with the inverses are small: threaded BLAS gains nothing
+        # there and, alternating with numba's threads, oversubscribes the cores (3-4x slower per
+        # call on two cores, the case of a navigation loop). Large batches and the
+        # factorisation keep their threads.
+        limit = 1 if len(sources) < SERIAL_BLAS_BELOW else None
+        with threadpool_limits(limits=limit, user_api="blas"):
+            return self._accumulate(out, sources, currents, points, centres, scale)
+
+    def _accumulate(self, out, sources, currents, points, centres, scale) -> np.ndarray:
         for first in range(0, len(sources), self._chunk):
             part = slice(first, first + self._chunk)
             for system, weight in zip(self._systems, self._rule.weights, strict=True):
