@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -80,6 +81,9 @@ def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
         trajectories, lateral_tolerance=LATERAL_TOLERANCE, heading_tolerance=HEADING_TOLERANCE
     )
     for row in rows:
+        if row["final_lateral_error"] is None:
+            row["converged"] = None  # no steady state to converge to (an obstacle field)
+            continue
         row["converged"] = bool(
             not row["collided"]
             and abs(row["final_lateral_error"]) < LATERAL_TOLERANCE
@@ -88,12 +92,51 @@ def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
     return rows
 
 
+def _warning_summary(caught: list[warnings.WarningMessage]) -> list[dict]:
+    """Group warnings by category and first words: a navigation run can raise hundreds."""
+    groups: dict[tuple[str, str], dict] = {}
+    for item in caught:
+        text = str(item.message)
+        key = (item.category.__name__, " ".join(text.split()[:4]))
+        entry = groups.setdefault(key, {"category": key[0], "count": 0, "first": text})
+        entry["count"] += 1
+    return list(groups.values())
+
+
+def _steady_state_summary(assembly: Assembly) -> dict | None:
+    steady = assembly.steady_state
+    if steady is None:
+        return None
+    return {
+        "stations": [float(steady.stations[0]), float(steady.stations[-1]),
+                     len(steady.stations)],
+        "branches": [
+            {"label": b.label, "x_range": [float(steady.stations[b.valid][0]),
+                                           float(steady.stations[b.valid][-1])],
+             "points": int(b.valid.sum())}
+            for b in steady.branches
+        ],
+        "missing": [{"x": float(x), "reason": reason} for x, reason in steady.missing],
+        "evaluations": int(steady.evaluations),
+        "report": steady.report(),
+    }
+
+
 def build_summary(
-    scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float
+    scenario: Scenario, assembly: Assembly, rows: list[dict], seconds: float,
+    caught: list[warnings.WarningMessage] | None = None,
 ) -> dict:
-    """The ``summary.json`` payload of a run (see the module notes)."""
+    """The ``summary.json`` payload of a run (see the module notes).
+
+    Besides the per-trajectory metrics: ``settled_offset`` (m, the mean over trajectories of
+    the lateral offset over each one's last 2 s, where defined — the off-centre settling of a
+    mixed tunnel), the steady-state trajectory's branches (Algorithm 2) and the warnings
+    raised during the run, grouped.
+    """
     design = assembly.design
     gains = assembly.controller.gains
+    offsets = [row["steady_state_offset"] for row in rows
+               if row["steady_state_offset"] is not None]
     return {
         "scenario": scenario.name,
         "description": scenario.description,
@@ -117,8 +160,16 @@ def build_summary(
             "nominal_poles": [[float(p.real), float(p.imag)] for p in assembly.poles],
         },
         "tolerances": {"lateral": LATERAL_TOLERANCE, "heading": float(HEADING_TOLERANCE)},
-        "all_converged": all(row["converged"] for row in rows),
+        "reference": scenario.reference.kind,
+        "all_converged": (all(row["converged"] for row in rows)
+                          if scenario.reference.kind != "none" else None),
         "any_collided": any(row["collided"] for row in rows),
+        "all_finished": (all(row["finished"] for row in rows)
+                         if scenario.simulation.finish_x is not None else None),
+        "settled_offset": float(np.mean(offsets)) if offsets else None,
+        "settled_offset_spread": float(np.ptp(offsets)) if offsets else None,
+        "steady_state": _steady_state_summary(assembly),
+        "warnings": _warning_summary(caught or []),
         "trajectories": rows,
     }
 
@@ -137,27 +188,42 @@ def run_scenario(scenario: Scenario, out: Path, *, progress: bool = True,
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.toml").write_text(dump_scenario(scenario), encoding="utf-8")
     start = time.perf_counter()
-    assembly = assemble(scenario)
-    trajectories = assembly.loop.simulate(
-        np.array(scenario.simulation.initial_poses), scenario.simulation.duration,
-        progress=progress, description=scenario.name,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assembly = assemble(scenario, progress=progress)
+        trajectories = assembly.loop.simulate(
+            np.array(scenario.simulation.initial_poses), scenario.simulation.duration,
+            progress=progress, description=scenario.name,
+        )
     seconds = time.perf_counter() - start
+    for entry in _warning_summary(caught):
+        message = entry["first"] + (f" (and {entry['count'] - 1} more like it)"
+                                    if entry["count"] > 1 else "")
+        warnings.warn(message, _category(entry["category"]), stacklevel=2)
     rows = metrics_with_convergence(trajectories)
-    summary = build_summary(scenario, assembly, rows, seconds)
+    summary = build_summary(scenario, assembly, rows, seconds, caught)
     attrs = {"scenario": scenario.name, "seed": scenario.simulation.seed,
              "electrolocation_version": __version__, "created": summary["created"]}
     trajectories_dataset(trajectories, attrs).to_netcdf(out / "trajectories.nc")
     (out / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     if figures:
         circle = scenario.reference.kind == "circle"
+        scene = scenario.environment.model == "scene"
         save(trajectory_figure(trajectories, assembly.model, assembly.reference,
                                title=f"{scenario.name}: trajectories"), out / "trajectories.png")
         save(states_figure(trajectories), out / "states.png")
         save(command_figure(trajectories), out / "command.png")
         save(composite_figure(trajectories, assembly.model, assembly.reference, rates=circle,
-                              title=scenario.description), out / "composite.png")
+                              velocities=scene, title=scenario.description),
+             out / "composite.png")
     return RunResult(assembly=assembly, trajectories=trajectories, summary=summary, out=out)
+
+
+def _category(name: str) -> type[Warning]:
+    from . import errors
+
+    found = getattr(errors, name, None)
+    return found if isinstance(found, type) and issubclass(found, Warning) else UserWarning
 
 
 def summary_table(summary: dict) -> str:
@@ -169,13 +235,25 @@ def summary_table(summary: dict) -> str:
     for i, row in enumerate(summary["trajectories"]):
         x0, y0, t0 = row["initial_pose"]
         settled = "-" if row["settling_time"] is None else f"{row['settling_time']:.2f}"
+        final_y = ("-" if row["final_lateral_error"] is None
+                   else f"{1e3 * row['final_lateral_error']:.3f}")
+        final_t = ("-" if row["final_heading_error"] is None
+                   else f"{np.degrees(row['final_heading_error']):.3f}")
         lines.append(
             f"{i:>2} {100 * x0:>8.2f} {100 * y0:>8.2f} {np.degrees(t0):>9.1f} "
             f"{row['collided']!s:>8} "
-            f"{100 * row['min_clearance']:>12.2f} {1e3 * row['final_lateral_error']:>12.3f} "
-            f"{np.degrees(row['final_heading_error']):>13.3f} {settled:>11}"
+            f"{100 * row['min_clearance']:>12.2f} {final_y:>12} {final_t:>13} {settled:>11}"
         )
-    verdict = "all converged" if summary["all_converged"] else "NOT all converged"
-    lines.append(f"{verdict} (|y| < {1e3 * summary['tolerances']['lateral']:g} mm, "
-                 f"|θ| < {np.degrees(summary['tolerances']['heading']):g} deg at the end)")
+    if summary.get("all_converged") is None:
+        verdict = "no steady state to converge to (estimates only)"
+    else:
+        verdict = "all converged" if summary["all_converged"] else "NOT all converged"
+        verdict += (f" (|y| < {1e3 * summary['tolerances']['lateral']:g} mm, "
+                    f"|θ| < {np.degrees(summary['tolerances']['heading']):g} deg at the end)")
+    lines.append(verdict)
+    if summary.get("settled_offset") is not None:
+        lines.append(f"settled lateral offset from the reference: "
+                     f"{1e3 * summary['settled_offset']:+.2f} mm (mean over trajectories)")
+    if summary.get("any_collided"):
+        lines.append("COLLISION in at least one trajectory")
     return "\n".join(lines)

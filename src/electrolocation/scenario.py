@@ -71,9 +71,32 @@ class ArenaEnvironment(_Section):
     boundary: Boundary = "conductor"
 
 
+class SceneEnvironment(_Section):
+    """Any scene (TOML file or bitmap-backed TOML), solved by the boundary-element model.
+
+    ``scene`` is a shipped scene name (``electrolocation scene list``) or a path to a scene
+    file, relative to the scenario file. ``roles`` reassigns the scene's material roles
+    (e.g. ``{left = "wood"}``), so one geometry serves several material cases.
+    """
+
+    model: Literal["scene"]
+    scene: str
+    roles: dict[str, str] = Field(default_factory=dict)
+    panel_size: float = Field(0.01, gt=0, description="m, largest boundary panel")
+    dimension: Literal["2.5d", "2d"] = "2.5d"
+    depth: float | None = Field(None, gt=0, description="m, finite water depth")
+
+
 Environment = Annotated[
+    WallEnvironment | TunnelEnvironment | ArenaEnvironment | SceneEnvironment,
+    Field(discriminator="model"),
+]
+#: The environment models an estimator can be designed on (analytic ones).
+DesignEnvironment = Annotated[
     WallEnvironment | TunnelEnvironment | ArenaEnvironment, Field(discriminator="model")
 ]
+_ENVIRONMENTS = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
+                 "arena": ArenaEnvironment, "scene": SceneEnvironment}
 
 
 class SensorSection(_Section):
@@ -88,9 +111,11 @@ class VehicleSection(_Section):
 
 
 class ReferenceSection(_Section):
-    """The desired steady state: a line (tunnel centre) or a circle (wall following)."""
+    """The desired steady state: a line (tunnel centre), a circle (wall following), the
+    steady-state trajectory of a corridor (Algorithm 2), or none (an obstacle field, where the
+    actual states are undefined)."""
 
-    kind: Literal["line", "circle"] = "line"
+    kind: Literal["line", "circle", "steady-state", "none"] = "line"
     y0: float = Field(0.0, description="line: lateral position, m")
     heading: float = Field(0.0, description="line: direction, rad")
     radius_fraction: float | None = Field(
@@ -98,14 +123,43 @@ class ReferenceSection(_Section):
     )
     radius: float | None = Field(None, gt=0, description="circle: radius, m")
     direction: Literal["ccw", "cw"] = "ccw"
+    stations: tuple[float, float, float] | None = Field(
+        None, description="steady-state: [first x, last x, step], m")
+    lateral_range: tuple[float, float] | None = Field(
+        None, description="steady-state: y interval searched, m")
+    scan: int = Field(41, ge=3, description="steady-state: lateral scan points")
+    scan_every: int = Field(0, ge=0, description="steady-state: also scan every n stations "
+                                                  "for new branches (0: only where needed)")
+
+    @field_validator("stations")
+    @classmethod
+    def _stations(cls, value):
+        if value is not None and not (value[1] > value[0] and value[2] > 0):
+            raise ValueError("stations must be [first, last, step] with last > first, step > 0")
+        return value
+
+    @field_validator("lateral_range")
+    @classmethod
+    def _range(cls, value):
+        if value is not None and not value[1] > value[0]:
+            raise ValueError("lateral_range must be [low, high] with high > low")
+        return value
 
 
 class EstimatorSection(_Section):
     extraction: Literal["designed", "sinusoidal", "mixed"] = "designed"
     harmonics: int = Field(4, ge=1)
     rectify: bool | None = Field(None, description="default: true for 'mixed', else false")
+    orders: tuple[int, int] | None = Field(
+        None, description="harmonic orders (n_y, n_theta) of the sinusoidal/mixed extraction; "
+                          "default (1, 2), (1, 4) for mixed (§3.6.2)")
     lateral_step: float = Field(1e-3, gt=0, description="m")
     heading_step: float = Field(1e-2, gt=0, description="rad")
+    design: DesignEnvironment | None = Field(
+        None, description="environment the estimator is designed on (default: the scenario's "
+                          "own, which must then be analytic)")
+    operating_point: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="design pose in the design environment (x, y, θ)")
 
 
 class ControllerSection(_Section):
@@ -121,6 +175,9 @@ class ControllerSection(_Section):
         "conductive", description="insulating: negate and scale the gains (§3.6.1)"
     )
     insulating_scale: float = Field(2.0, gt=0)
+    calibration: DesignEnvironment | None = Field(
+        None, description="calibrate the gains on this environment: K = K_nominal J^-1 at its "
+                          "settled point on the y axis (mixed materials, §3.6.2)")
     strict: bool = Field(False, description="error (not warning) on unstable gains")
 
     @field_validator("poles")
@@ -135,6 +192,7 @@ class SimulationSection(_Section):
     duration: float = Field(20.0, gt=0, description="s")
     control_period: float = Field(0.05, gt=0, description="s")
     initial_poses: list[tuple[float, float, float]] = Field(min_length=1)
+    finish_x: float | None = Field(None, description="m: a trajectory ends when x reaches it")
     seed: int = Field(0, ge=0, description="recorded with every result")
 
 
@@ -179,25 +237,30 @@ def _convert(error: ValidationError, source: str, data: dict,
     first = error.errors()[0]
     location = tuple(first["loc"])
     # discriminated unions put the variant's tag in the path: drop it
-    location = tuple(part for part in location if part not in ("wall", "tunnel", "arena"))
+    location = tuple(part for part in location if part not in _ENVIRONMENTS)
     key = ".".join(str(part) for part in location)
     if first["type"] == "extra_forbidden":
         owner = _model_for(location, root)
         if root is None and location[:1] == ("environment",):
             model_name = data.get("environment", {}).get("model")
-            owner = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
-                     "arena": ArenaEnvironment}.get(model_name, owner)
+            owner = _ENVIRONMENTS.get(model_name, owner)
+        if root is None and location[:2] in (("estimator", "design"),
+                                               ("controller", "calibration")):
+            model_name = data.get(location[0], {}).get(location[1], {}).get("model")
+            owner = _ENVIRONMENTS.get(model_name, owner)
         valid = sorted(owner.model_fields) if owner is not None else []
         suggestion = closest(str(location[-1]), valid)
         hint = f"; did you mean {suggestion!r}?" if suggestion else ""
         return ConfigError(source, key, f"unknown key (valid: {', '.join(valid)}){hint}")
     if first["type"] == "union_tag_invalid":
         tag = first.get("input", {}).get("model") if isinstance(first.get("input"), dict) else None
-        models = ["wall", "tunnel", "arena"]
+        models = list(_ENVIRONMENTS) if location[:1] == ("environment",) else [
+            "wall", "tunnel", "arena"]
         suggestion = closest(str(tag), models)
         hint = f"; did you mean {suggestion!r}?" if suggestion else ""
         return ConfigError(
-            source, "environment.model", f"unknown model {tag!r} (valid: {models}){hint}"
+            source, f"{key}.model" if key else "environment.model",
+            f"unknown model {tag!r} (valid: {models}){hint}"
         )
     value = first.get("input")
     shown = "" if isinstance(value, dict) else f" (got {value!r})"
@@ -266,9 +329,26 @@ def _read(name_or_path: str | Path) -> tuple[dict, str]:
         raise ConfigError(source, "", f"not valid TOML: {error}") from None
 
 
+def _resolve_scene(data: dict, base: Path) -> dict:
+    """Make a scene path relative to the scenario file absolute (shipped names stay names)."""
+    environment = data.get("environment")
+    if not isinstance(environment, dict) or environment.get("model") != "scene":
+        return data
+    scene = environment.get("scene")
+    if isinstance(scene, str) and not Path(scene).is_absolute() and (base / scene).is_file():
+        data = {**data, "environment": {**environment, "scene": str((base / scene).resolve())}}
+    return data
+
+
 def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a built-in scenario by name, or a TOML file by path, with optional overrides."""
+    """Load a built-in scenario by name, or a TOML file by path, with optional overrides.
+
+    A scene environment's ``scene`` path is taken relative to the scenario file.
+    """
     data, source = _read(name_or_path)
+    path = Path(name_or_path)
+    if path.is_file():
+        data = _resolve_scene(data, path.parent)
     if overrides:
         data = apply_overrides(data, overrides)
         source = f"{source} (with --set {' '.join(overrides)})"

@@ -9,7 +9,25 @@ import numpy as np
 
 __all__ = ["register"]
 
-_SETS = ("ch2", "ch3", "robust")
+_SETS = ("ch2", "ch3", "ch4", "ch5", "robust", "mixed")
+
+#: Chapter 4's figures: (figure numbers, scenario) — composite figures, and for corridors the
+#: steady-state trajectory first (Figures 4.6, 4.8, 4.10).
+CH4 = (
+    ("4_3", "tunnel-conductive"), ("4_4", "tunnel-insulating"), ("4_5", "tunnel-mixed"),
+    ("4_6-4_7", "corridor-conductive"), ("4_8-4_9", "corridor-insulating"),
+    ("4_10-4_11", "corridor-mixed"),
+    ("4_12", "field-conductive"), ("4_13", "field-insulating"), ("4_14", "field-mixed"),
+)
+#: Chapter 5's experiments as simulations: (composite, initial-conditions figure, scenario).
+CH5 = (
+    ("5_6", "5_7", "tank-tunnel-conductive"), ("5_8", "5_9", "tank-tunnel-insulating"),
+    ("5_10", "5_11", "tank-tunnel-mixed"),
+    ("5_12", "5_13", "tank-corridor-conductive"), ("5_14", "5_15", "tank-corridor-insulating"),
+    ("5_16", "5_17", "tank-corridor-mixed"),
+    ("5_18", "5_19", "tank-field-conductive"), ("5_20", "5_21", "tank-field-insulating"),
+    ("5_22", None, "tank-field-mixed"),
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -20,6 +38,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("set", help="which figures: " + ", ".join(_SETS))
     parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
+    parser.add_argument("--only", action="append", default=[], metavar="SCENARIO",
+                        help="ch4/ch5: only these scenarios (repeatable)")
+    parser.add_argument("--quick", action="store_true",
+                        help="mixed: the quick (coarse) version of the study")
     parser.set_defaults(handler=run)
 
 
@@ -113,11 +135,82 @@ def _robust(out: Path) -> list[Path]:
     ]
 
 
+def _scenario_figures(out: Path, table, only: list[str], chapter: int) -> list[Path]:
+    """Run the chapter's scenarios (results in ``out/runs/NAME``) and name their figures."""
+    import time
+
+    from ..errors import UnknownNameError
+    from ..plots._style import save
+    from ..plots.navigation import (
+        composite_figure,
+        initial_conditions_figure,
+        steady_state_figure,
+    )
+    from ..runner import run_scenario
+    from ..scenario import load_scenario
+
+    names = [row[-1] for row in table]
+    for name in only:
+        if name not in names:
+            from .._validation import closest
+            raise UnknownNameError(f"chapter {chapter} scenario", name, names,
+                                   closest(name, names))
+    written = []
+    for row in table:
+        name = row[-1]
+        if only and name not in only:
+            continue
+        start = time.perf_counter()
+        scenario = load_scenario(name)
+        result = run_scenario(scenario, out / "runs" / name, progress=True, figures=False)
+        a, traj = result.assembly, result.trajectories
+        label = f"{scenario.description} ({scenario.source})"
+        steady = a.steady_state is not None
+        numbers = row[0].split("-")
+        if steady:
+            written.append(save(steady_state_figure(
+                a.model, a.reference, f"Figure {numbers[0].replace('_', '.')} counterpart — "
+                f"steady-state trajectory, {scenario.name}"),
+                out / f"fig{numbers[0]}_{name}_steady_state.png"))
+        composite = numbers[-1]
+        written.append(save(composite_figure(
+            traj, a.model, a.reference, velocities=scenario.environment.model == "scene",
+            title=f"Figure {composite.replace('_', '.')} counterpart — {label}"),
+            out / f"fig{composite}_{name}.png"))
+        if chapter == 5 and row[1] is not None:
+            written.append(save(initial_conditions_figure(
+                traj, a.model, a.reference,
+                f"Figure {row[1].replace('_', '.')} counterpart — {scenario.name}: initial "
+                "conditions varied one at a time"), out / f"fig{row[1]}_{name}_initial.png"))
+        print(f"{name}: {time.perf_counter() - start:.1f} s, collided: "
+              f"{int(traj.collided.sum())}/{traj.count}")
+    return written
+
+
+def _mixed(out: Path, quick: bool) -> list[Path]:
+    from ..plots._style import save
+    from ..plots.mixed import mixed_study_figure
+    from ..studies.mixed import run_mixed_study
+
+    study = run_mixed_study(quick=quick, progress=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "mixed_study.md").write_text(study.table() + "\n", encoding="utf-8")
+    return [save(mixed_study_figure(study), out / "mixed_study.png"), out / "mixed_study.md"]
+
+
 def run(args: argparse.Namespace) -> int:
     from .._validation import check_choice
 
     which = check_choice("set", args.set, _SETS)
-    written = {"ch2": _ch2, "ch3": _ch3, "robust": _robust}[which](args.out)
+    if args.only and which not in ("ch4", "ch5"):
+        from ..errors import ParameterError
+        raise ParameterError("--only", args.only, "only with ch4 or ch5")
+    written = {
+        "ch2": _ch2, "ch3": _ch3, "robust": _robust,
+        "ch4": lambda out: _scenario_figures(out, CH4, args.only, 4),
+        "ch5": lambda out: _scenario_figures(out, CH5, args.only, 5),
+        "mixed": lambda out: _mixed(out, args.quick),
+    }[which](args.out)
     for path in written:
         print(f"wrote {path}")
     return 0

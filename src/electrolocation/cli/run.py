@@ -38,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.list:
         for name in builtin_scenarios():
-            print(name)
+            scenario = load_scenario(name)
+            print(f"{name:<26} {scenario.description}  [{scenario.source}]")
         return 0
     overrides = list(args.overrides) + (["controller.strict=true"] if args.strict else [])
     scenario = load_scenario(args.scenario, overrides)

@@ -11,14 +11,18 @@ from matplotlib.patches import Annulus
 from ..field.analytic import Arena, Tunnel, Wall
 from ..navigate.engine import Trajectories
 from ..navigate.reference import CircleReference, LineReference, Reference
+from ..navigate.steady import SteadyStateReference
 from ._style import CONDUCTOR_COLOUR, INSULATOR_COLOUR, new_figure
+from .scene import draw_scene
 
 __all__ = [
     "command_figure",
     "composite_figure",
     "draw_environment",
     "draw_trajectories",
+    "initial_conditions_figure",
     "states_figure",
+    "steady_state_figure",
     "trajectory_figure",
 ]
 
@@ -33,10 +37,40 @@ def _colours(count: int) -> np.ndarray:
     return matplotlib.colormaps["tab10"](np.arange(count) % 10)
 
 
-def draw_environment(ax: Axes, model: object, reference: Reference | None, x_range) -> None:
-    """Draw the boundaries (conductive grey, insulating brown) and the reference path."""
+def _draw_steady_state(ax: Axes, reference: SteadyStateReference) -> None:
+    steady = reference.steady
+    for j, branch in enumerate(steady.branches):
+        valid = branch.valid
+        ax.plot(steady.stations[valid], branch.y[valid], color="0.25", ls=(0, (4, 2)), lw=1.1,
+                label="steady state (Algorithm 2)" if j == 0 else None)
+        k = int(np.flatnonzero(valid)[len(np.flatnonzero(valid)) // 2])
+        ax.annotate(branch.label, (steady.stations[k], branch.y[k]), fontsize=8, color="0.2",
+                    xytext=(0, 4), textcoords="offset points", ha="center")
+
+
+def _draw_scene_view(ax: Axes, model: object, x_range, y_range) -> None:
+    draw_scene(ax, model.scene, legend=True)
+    if y_range is not None:
+        x0, x1 = x_range
+        y0, y1 = y_range
+        pad = 0.12 * max(x1 - x0, y1 - y0)
+        xmin, ymin, xmax, ymax = model.scene.bounds
+        ax.set_xlim(max(x0 - pad, xmin), min(x1 + pad, xmax))
+        ax.set_ylim(max(y0 - pad, ymin), min(y1 + pad, ymax))
+
+
+def draw_environment(ax: Axes, model: object, reference: Reference | None, x_range,
+                     y_range=None) -> None:
+    """Draw the boundaries (conductive grey, insulating brown) and the reference path.
+
+    Analytic walls are drawn as bands; a boundary-element model's scene is drawn obstacle by
+    obstacle (:func:`~electrolocation.plots.scene.draw_scene`), cropped to ``x_range`` ×
+    ``y_range`` plus a margin when ``y_range`` is given.
+    """
     x0, x1 = x_range
-    if isinstance(model, Tunnel):
+    if hasattr(model, "scene") and hasattr(model, "panels"):
+        _draw_scene_view(ax, model, x_range, y_range)
+    elif isinstance(model, Tunnel):
         a = model.half_width
         ax.fill_between([x0, x1], a, a + _WALL, color=_colour(model.upper), lw=0)
         ax.fill_between([x0, x1], -a - _WALL, -a, color=_colour(model.lower), lw=0)
@@ -50,13 +84,21 @@ def draw_environment(ax: Axes, model: object, reference: Reference | None, x_ran
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_aspect("equal", adjustable="box")
-    if isinstance(reference, LineReference):
+    if isinstance(reference, SteadyStateReference):
+        _draw_steady_state(ax, reference)
+    elif isinstance(reference, LineReference):
         ax.axhline(reference.y0, color="0.3", ls=":", lw=1, label="steady state")
     elif isinstance(reference, CircleReference):
         angle = np.linspace(0, 2 * np.pi, 200)
         ax.plot(reference.centre[0] + reference.radius * np.cos(angle),
                 reference.centre[1] + reference.radius * np.sin(angle),
                 color="0.3", ls=":", lw=1, label="steady state")
+
+
+def _extent(trajectories: Trajectories) -> tuple[tuple[float, float], tuple[float, float]]:
+    xs, ys = trajectories.poses[..., 0], trajectories.poses[..., 1]
+    return ((float(np.nanmin(xs)) - 0.05, float(np.nanmax(xs)) + 0.05),
+            (float(np.nanmin(ys)), float(np.nanmax(ys))))
 
 
 def draw_trajectories(ax: Axes, trajectories: Trajectories, highlight: int = 0) -> None:
@@ -82,8 +124,7 @@ def trajectory_figure(trajectories: Trajectories, model: object, reference: Refe
     """The environment with all trajectories."""
     figure = new_figure(10.0, 4.5 if isinstance(model, (Tunnel, Wall)) else 7.0)
     ax = figure.subplots()
-    xs = trajectories.poses[..., 0]
-    draw_environment(ax, model, reference, (np.nanmin(xs) - 0.05, np.nanmax(xs) + 0.05))
+    draw_environment(ax, model, reference, *_extent(trajectories))
     draw_trajectories(ax, trajectories)
     ax.set_title(title or "trajectories (arrow: initial pose; x: collision)")
     return figure
@@ -132,18 +173,42 @@ def command_figure(trajectories: Trajectories) -> Figure:
     return figure
 
 
+def _velocity_axes(ax: Axes, trajectories: Trajectories, index: int) -> None:
+    t = trajectories.time
+    x, y = trajectories.poses[:, index, 0], trajectories.poses[:, index, 1]
+    keep = np.isfinite(x)
+    vx = np.gradient(x[keep], t[keep])
+    vy = np.gradient(y[keep], t[keep])
+    ax.plot(t[keep], vx, color="tab:blue", lw=1.3, label="ẋ")
+    ax.plot(t[keep], vy, color="tab:orange", lw=1.3, label="ẏ")
+    ax.plot(t[keep], np.hypot(vx, vy), color="0.4", lw=0.8, ls=":", label="|v|")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("inertial velocity (m/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def composite_figure(trajectories: Trajectories, model: object, reference: Reference, *,
-                     highlight: int = 0, rates: bool = False, title: str = "") -> Figure:
-    """The composite of Figures 3.4/3.5: trajectories, then traces of the highlighted run."""
-    panels = 4 if rates else 3
-    figure = new_figure(12.0, 8.0 if rates else 7.0)
-    grid = figure.add_gridspec(2, panels - 1)
+                     highlight: int = 0, rates: bool = False, velocities: bool = False,
+                     title: str = "") -> Figure:
+    """The composite figure of the text (Figures 3.4/3.5, 4.3–4.14, 5.6–5.22).
+
+    (A) trajectories over the environment (materials coloured, the steady state dashed), then
+    for the highlighted (solid) run: the angular rate (``rates``), the lateral and angular
+    offsets — actual solid, estimated dashed; only the estimates where the reference has no
+    steady state — and the inertial velocity components (``velocities``).
+    """
+    extras = int(rates) + int(velocities)
+    columns = 2 + extras
+    scene = hasattr(model, "scene") and hasattr(model, "panels")
+    figure = new_figure(4.2 * columns if columns > 2 else 12.0, 8.5 if scene else 7.0)
+    grid = figure.add_gridspec(2, columns, height_ratios=(1.5, 1) if scene else (1, 1))
     ax_traj = figure.add_subplot(grid[0, :])
-    xs = trajectories.poses[..., 0]
-    draw_environment(ax_traj, model, reference, (np.nanmin(xs) - 0.05, np.nanmax(xs) + 0.05))
+    draw_environment(ax_traj, model, reference, *_extent(trajectories))
     draw_trajectories(ax_traj, trajectories, highlight)
-    ax_traj.set_title("(A) trajectories")
-    axes = [figure.add_subplot(grid[1, j]) for j in range(panels - 1)]
+    ax_traj.set_title("(A) trajectories (arrow: start; solid: the run traced below)")
+    axes = [figure.add_subplot(grid[1, j]) for j in range(columns)]
+    letters = iter("BCDE")
     if rates:
         ax_rate = axes.pop(0)
         ax_rate.plot(trajectories.time, np.degrees(trajectories.commands[:, highlight]),
@@ -151,11 +216,55 @@ def composite_figure(trajectories: Trajectories, model: object, reference: Refer
         ax_rate.set_xlabel("time (s)")
         ax_rate.set_ylabel("angular rate (deg/s)")
         ax_rate.grid(alpha=0.3)
-        ax_rate.set_title("(B) angular rate")
+        ax_rate.set_title(f"({next(letters)}) angular rate")
     _state_axes(axes[0], axes[1], trajectories, [highlight])
-    first = "C" if rates else "B"
-    axes[0].set_title(f"({first}) lateral offset")
-    axes[1].set_title(f"({chr(ord(first) + 1)}) angular offset")
+    estimates_only = not np.any(np.isfinite(trajectories.states[:, highlight]))
+    what = "estimated " if estimates_only else ""
+    axes[0].set_title(f"({next(letters)}) {what}lateral offset")
+    axes[1].set_title(f"({next(letters)}) {what}angular offset")
+    if velocities:
+        _velocity_axes(axes[2], trajectories, highlight)
+        axes[2].set_title(f"({next(letters)}) inertial velocity")
+    if title:
+        figure.suptitle(title)
+    return figure
+
+
+def steady_state_figure(model: object, reference: SteadyStateReference,
+                        title: str = "") -> Figure:
+    """The scene with the branches of the steady-state trajectory (Figures 4.6, 4.8, 4.10)."""
+    steady = reference.steady
+    figure = new_figure(11.0, 5.0)
+    ax = figure.subplots()
+    xs = (float(steady.stations[0]), float(steady.stations[-1]))
+    ys = np.concatenate([b.y[b.valid] for b in steady.branches]) if steady.branches else [0.0]
+    draw_environment(ax, model, reference, xs, (float(np.min(ys)), float(np.max(ys))))
+    missing = [x for x, _ in steady.missing]
+    if missing:
+        ax.plot(missing, np.full(len(missing), ax.get_ylim()[0]), "|", color="red", ms=10,
+                label=f"no steady state ({len(missing)} stations)")
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    ax.set_title(title or f"steady-state trajectory: {len(steady.branches)} branch(es)")
+    return figure
+
+
+def initial_conditions_figure(trajectories: Trajectories, model: object,
+                              reference: Reference, title: str = "") -> Figure:
+    """Trajectories from lateral offsets (θ₀ = 0) and angular offsets (y₀ = 0) side by side
+    (Figures 5.7, 5.9, 5.11, 5.13, 5.15, 5.17, 5.19, 5.21)."""
+    start = trajectories.poses[0]
+    groups = (("(A) initial lateral offset varied", np.flatnonzero(start[:, 2] == 0.0)),
+              ("(B) initial angular offset varied", np.flatnonzero(start[:, 2] != 0.0)))
+    figure = new_figure(12.0, 5.5)
+    axes = figure.subplots(1, 2)
+    for ax, (label, index) in zip(axes, groups, strict=True):
+        if index.size == 0:
+            ax.set_visible(False)
+            continue
+        subset = trajectories.select(index)
+        draw_environment(ax, model, reference, *_extent(trajectories))
+        draw_trajectories(ax, subset, highlight=-1)
+        ax.set_title(label)
     if title:
         figure.suptitle(title)
     return figure
