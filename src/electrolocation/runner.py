@@ -13,6 +13,7 @@ A run writes, in this order (so that a crash leaves what was done readable):
 from __future__ import annotations
 
 import json
+import re
 import time
 import warnings
 from dataclasses import dataclass
@@ -97,7 +98,9 @@ def _warning_summary(caught: list[warnings.WarningMessage]) -> list[dict]:
     groups: dict[tuple[str, str], dict] = {}
     for item in caught:
         text = str(item.message)
-        key = (item.category.__name__, " ".join(text.split()[:4]))
+        # the same warning at another pose or distance: numbers and quoted names masked
+        shape = re.sub(r"'[^']*'|-?\d[\d.,e+-]*", "#", text)
+        key = (item.category.__name__, " ".join(shape.split()[:12]))
         entry = groups.setdefault(key, {"category": key[0], "count": 0, "first": text})
         entry["count"] += 1
     return list(groups.values())
