@@ -54,8 +54,11 @@ class Assembly:
     poles: np.ndarray
     #: The analytic model the estimator was designed on (``model`` itself by default).
     design_model: FieldModel | None = None
-    #: Algorithm 2's result for a ``steady-state`` reference, else None.
-    steady_state: object | None = None
+
+    @property
+    def steady_state(self) -> object | None:
+        """Algorithm 2's result for a ``steady-state`` reference, else None."""
+        return getattr(self.reference, "steady", None)
 
     @property
     def loop(self) -> ClosedLoop:
@@ -109,11 +112,13 @@ def build_design_model(scenario: Scenario, model: FieldModel) -> FieldModel:
     return model
 
 
-def build_reference(scenario: Scenario, assembly_parts: dict | None = None) -> Reference:
+def build_reference(scenario: Scenario, *, model: FieldModel | None = None,
+                    sensor: RingSensor | None = None, estimator: Estimator | None = None,
+                    progress: bool = False) -> Reference:
     """The desired steady state.
 
-    A ``steady-state`` reference needs the model, sensor and estimator (``assembly_parts``),
-    because it is where the estimates vanish (Algorithm 2).
+    A ``steady-state`` reference needs the ``model``, ``sensor`` and ``estimator``, because it
+    is where the estimates vanish (Algorithm 2); ``progress`` shows a bar while it is found.
     """
     ref = scenario.reference
     if ref.kind == "line":
@@ -124,7 +129,7 @@ def build_reference(scenario: Scenario, assembly_parts: dict | None = None) -> R
         if ref.stations is None or ref.lateral_range is None:
             raise ConfigError(scenario.name, "reference",
                               "a steady-state reference needs stations and lateral_range")
-        if assembly_parts is None:
+        if model is None or sensor is None or estimator is None:
             raise ConfigError(scenario.name, "reference.kind",
                               "a steady-state reference is built by assemble()")
         from .navigate.steady import SteadyStateReference, steady_state_from_model
@@ -132,12 +137,10 @@ def build_reference(scenario: Scenario, assembly_parts: dict | None = None) -> R
         first, last, step = ref.stations
         stations = np.arange(first, last + 0.5 * step, step)
         result = steady_state_from_model(
-            assembly_parts["model"], assembly_parts["sensor"], assembly_parts["estimator"],
-            stations, lateral_range=tuple(ref.lateral_range), heading=ref.heading,
-            scan=ref.scan, scan_every=ref.scan_every, min_clearance=0.2 * scenario.sensor.radius,
-            progress=bool(assembly_parts.get("progress", False)),
+            model, sensor, estimator, stations, lateral_range=tuple(ref.lateral_range),
+            heading=ref.heading, scan=ref.scan, scan_every=ref.scan_every,
+            min_clearance=0.2 * scenario.sensor.radius, progress=progress,
         )
-        assembly_parts["steady_state"] = result
         return SteadyStateReference(result)
     radius = ref.radius
     if radius is None:
@@ -237,8 +240,12 @@ def assemble(scenario: Scenario, *, progress: bool = False) -> Assembly:
     design_model = build_design_model(scenario, model)
     est = scenario.estimator
     rectify = est.rectify if est.rectify is not None else est.extraction == "mixed"
-    if design_model is model and scenario.reference.kind in ("line", "circle"):
-        point = build_reference(scenario).operating_point
+    # a line or circle is known before the estimator (and, on the scenario's own model, is
+    # where it is designed); a steady-state trajectory is where the estimates vanish
+    reference = (build_reference(scenario) if scenario.reference.kind in ("line", "circle")
+                 else None)
+    if design_model is model and reference is not None:
+        point = reference.operating_point
     else:
         point = est.operating_point
     wfi_design = design(
@@ -246,8 +253,9 @@ def assemble(scenario: Scenario, *, progress: bool = False) -> Assembly:
         lateral_step=est.lateral_step, heading_step=est.heading_step, rectify=rectify,
     )
     estimator = wfi_design.estimator(est.extraction, est.orders)
-    parts = {"model": model, "sensor": sensor, "estimator": estimator, "progress": progress}
-    reference = build_reference(scenario, parts)
+    if reference is None:
+        reference = build_reference(scenario, model=model, sensor=sensor, estimator=estimator,
+                                    progress=progress)
     controller = build_controller(scenario, reference, (sensor, estimator))
     # with an insulating sign change the nominal loop is judged on the conductor-equivalent
     # gains, which is what the estimates are scaled to
@@ -266,5 +274,5 @@ def assemble(scenario: Scenario, *, progress: bool = False) -> Assembly:
     return Assembly(
         scenario=scenario, sensor=sensor, model=model, reference=reference, design=wfi_design,
         estimator=estimator, controller=controller, vehicle=vehicle, poles=poles,
-        design_model=design_model, steady_state=parts.get("steady_state"),
+        design_model=design_model,
     )

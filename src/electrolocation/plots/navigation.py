@@ -48,6 +48,11 @@ def _draw_steady_state(ax: Axes, reference: SteadyStateReference) -> None:
                     xytext=(0, 4), textcoords="offset points", ha="center")
 
 
+def _is_scene_model(model: object) -> bool:
+    """Whether ``model`` solves a scene (a boundary-element model) rather than analytic walls."""
+    return hasattr(model, "scene") and hasattr(model, "panels")
+
+
 def _draw_scene_view(ax: Axes, model: object, x_range, y_range) -> None:
     draw_scene(ax, model.scene, legend=True)
     if y_range is not None:
@@ -68,7 +73,7 @@ def draw_environment(ax: Axes, model: object, reference: Reference | None, x_ran
     ``y_range`` plus a margin when ``y_range`` is given.
     """
     x0, x1 = x_range
-    if hasattr(model, "scene") and hasattr(model, "panels"):
+    if _is_scene_model(model):
         _draw_scene_view(ax, model, x_range, y_range)
     elif isinstance(model, Tunnel):
         a = model.half_width
@@ -200,7 +205,7 @@ def composite_figure(trajectories: Trajectories, model: object, reference: Refer
     """
     extras = int(rates) + int(velocities)
     columns = 2 + extras
-    scene = hasattr(model, "scene") and hasattr(model, "panels")
+    scene = _is_scene_model(model)
     figure = new_figure(4.2 * columns if columns > 2 else 12.0, 8.5 if scene else 7.0)
     grid = figure.add_gridspec(2, columns, height_ratios=(1.5, 1) if scene else (1, 1))
     ax_traj = figure.add_subplot(grid[0, :])
