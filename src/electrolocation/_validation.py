@@ -25,13 +25,46 @@ __all__ = [
 
 
 def closest(name: str, choices: Iterable[str]) -> str | None:
-    """Return the valid name closest to ``name`` (or ``None`` if nothing is close)."""
+    """Return the valid name closest to ``name`` (or ``None`` if nothing is close).
+
+    Parameters
+    ----------
+    name : str
+        The name given.
+    choices : iterable of str
+        The valid names.
+
+    Returns
+    -------
+    str or None
+        The closest valid name (``difflib`` ratio ≥ 0.5), else None.
+    """
     matches = difflib.get_close_matches(str(name), list(choices), n=1, cutoff=0.5)
     return matches[0] if matches else None
 
 
 def check_choice(parameter: str, value: str, choices: Iterable[str]) -> str:
-    """Return ``value`` if it is one of ``choices``; else raise with the closest suggestion."""
+    """Return ``value`` if it is one of ``choices``; else raise with the closest suggestion.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : str
+        The value given.
+    choices : iterable of str
+        The valid values.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``value`` is not one of ``choices``.
+    """
     options = list(choices)
     if value not in options:
         raise UnknownNameError(parameter, value, options, closest(value, options))
@@ -51,12 +84,48 @@ def _as_real_scalar(parameter: str, value: object) -> float:
 
 
 def check_real(parameter: str, value: object) -> float:
-    """Return ``value`` as a float, requiring a finite real number."""
+    """Return ``value`` as a float, requiring a finite real number.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : object
+        The value given (booleans are refused).
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not a finite real number.
+    """
     return _as_real_scalar(parameter, value)
 
 
 def check_positive(parameter: str, value: object) -> float:
-    """Return ``value`` as a float, requiring a finite number > 0."""
+    """Return ``value`` as a float, requiring a finite number > 0.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : object
+        The value given.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not a finite number > 0.
+    """
     number = _as_real_scalar(parameter, value)
     if number <= 0.0:
         raise ParameterError(parameter, value, "must be positive")
@@ -64,7 +133,25 @@ def check_positive(parameter: str, value: object) -> float:
 
 
 def check_nonnegative(parameter: str, value: object) -> float:
-    """Return ``value`` as a float, requiring a finite number >= 0."""
+    """Return ``value`` as a float, requiring a finite number >= 0.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : object
+        The value given.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not a finite number >= 0.
+    """
     number = _as_real_scalar(parameter, value)
     if number < 0.0:
         raise ParameterError(parameter, value, "must be non-negative")
@@ -72,7 +159,27 @@ def check_nonnegative(parameter: str, value: object) -> float:
 
 
 def check_int_at_least(parameter: str, value: object, minimum: int) -> int:
-    """Return ``value`` as an int, requiring an integer >= ``minimum``."""
+    """Return ``value`` as an int, requiring an integer >= ``minimum``.
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : object
+        The value given (a Python or NumPy integer; booleans are refused).
+    minimum : int
+        The smallest allowed value.
+
+    Returns
+    -------
+    int
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not an integer >= ``minimum``.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ParameterError(parameter, value, "must be an integer")
     if value < minimum:
@@ -81,7 +188,27 @@ def check_int_at_least(parameter: str, value: object, minimum: int) -> int:
 
 
 def as_finite_array(parameter: str, value: object, *, last_dim: int | None = None) -> np.ndarray:
-    """Convert to a float array, requiring finite entries (and optionally a trailing size)."""
+    """Convert to a float array, requiring finite entries (and optionally a trailing size).
+
+    Parameters
+    ----------
+    parameter : str
+        The parameter's name, for the error.
+    value : array_like
+        The value given.
+    last_dim : int, optional
+        Required size of the last axis.
+
+    Returns
+    -------
+    ndarray
+        The values as floats.
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not numeric, has the wrong trailing size, or has a non-finite entry.
+    """
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

@@ -8,6 +8,8 @@ caller would expect (``ValueError`` for bad values, ``RuntimeError`` for failure
 
 from __future__ import annotations
 
+import signal
+
 __all__ = [
     "AccuracyWarning",
     "CalibrationError",
@@ -20,7 +22,9 @@ __all__ = [
     "ElectrolocationError",
     "GeometryError",
     "HardwareError",
+    "Interrupted",
     "LinkLostError",
+    "OutputError",
     "ParameterError",
     "ProtocolError",
     "RelayError",
@@ -30,6 +34,7 @@ __all__ = [
     "TargetNotReachedError",
     "UnknownNameError",
     "WorkspaceError",
+    "interruption",
 ]
 
 
@@ -77,6 +82,27 @@ class GeometryError(ParameterError):
     """A pose or shape is incompatible with the environment (e.g. a receptor beyond a wall)."""
 
 
+class OutputError(ParameterError):
+    """An output location (``--out``) cannot be used: not a folder, not writable, not empty.
+
+    Raised before any work is done, so that a long run never fails at its end for want of a
+    place to write.
+
+    Parameters
+    ----------
+    path : object
+        The output path as given (``str`` or path-like).
+    reason : str
+        What is wrong with it (a sentence fragment, e.g. ``"is an existing file"``).
+    parameter : str, default "--out"
+        The option or argument that named the path.
+    """
+
+    def __init__(self, path: object, reason: str, parameter: str = "--out") -> None:
+        self.path = path
+        super().__init__(parameter, str(path), reason)
+
+
 class DesignError(ElectrolocationError, ValueError):
     """An estimator or controller design cannot be carried out (e.g. rank-deficient C)."""
 
@@ -99,6 +125,62 @@ class ConfigError(ElectrolocationError, ValueError):
         self.key = key
         where = f"{source}: {key}" if key else source
         super().__init__(f"{where}: {message}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """The process was asked to stop by a signal (``SIGINT`` or ``SIGTERM``).
+
+    Raised by the command line's signal handler (:class:`electrolocation.cli._signals.SignalGuard`)
+    at a point where stopping is safe. It derives from :class:`KeyboardInterrupt`, so code that
+    makes hardware safe on Ctrl-C does the same on ``SIGTERM``.
+
+    Parameters
+    ----------
+    signum : int
+        The signal number.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        try:
+            self.signal_name = signal.Signals(self.signum).name
+        except ValueError:
+            self.signal_name = f"signal {self.signum}"
+        super().__init__(self.signal_name)
+
+    @property
+    def exit_status(self) -> int:
+        """The shell's convention: ``128 + signum`` (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + self.signum
+
+
+def interruption(error: BaseException | None) -> KeyboardInterrupt | None:
+    """The interrupt behind ``error``, if it is one or was raised inside compiled code.
+
+    A signal handler that raises while a compiled (numba) kernel runs surfaces as
+    ``SystemError: CPUDispatcher(...) returned a result with an exception set`` whose
+    ``__cause__`` (or ``__context__``) is the interrupt; this finds it.
+
+    Parameters
+    ----------
+    error : BaseException or None
+        The exception caught.
+
+    Returns
+    -------
+    KeyboardInterrupt or None
+        ``error`` itself when it is an interrupt, the interrupt a ``SystemError`` wraps, else
+        None.
+    """
+    seen: set[int] = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return error
+        if not isinstance(error, SystemError):
+            return None
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
 
 
 class StabilityWarning(UserWarning):

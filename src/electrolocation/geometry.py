@@ -74,7 +74,20 @@ class Pose:
 
     @classmethod
     def from_array(cls, array: object, *, parameter: str = "poses") -> Pose:
-        """Build a pose from an array of shape ``(..., 3)`` holding ``[x, y, theta]``."""
+        """Build a pose from an array of shape ``(..., 3)`` holding ``[x, y, theta]``.
+
+        Parameters
+        ----------
+        array : array_like, shape ``(..., 3)``
+            Poses (m, m, rad), finite.
+        parameter : str, default "poses"
+            The argument's name, for error messages.
+
+        Returns
+        -------
+        Pose
+            Batch shape ``(...)``.
+        """
         values = as_finite_array(parameter, array, last_dim=3)
         return cls(values[..., 0], values[..., 1], values[..., 2])
 
@@ -96,7 +109,20 @@ class Pose:
 
 
 def as_pose(poses: Pose | object, *, parameter: str = "poses") -> Pose:
-    """Accept a :class:`Pose` or anything array-like of shape ``(..., 3)``."""
+    """Accept a :class:`Pose` or anything array-like of shape ``(..., 3)``.
+
+    Parameters
+    ----------
+    poses : Pose or array_like, shape ``(..., 3)``
+        Poses ``(x, y, θ)`` (m, m, rad).
+    parameter : str, default "poses"
+        The argument's name, for error messages.
+
+    Returns
+    -------
+    Pose
+        ``poses`` itself if already a :class:`Pose`, else a new one.
+    """
     if isinstance(poses, Pose):
         return poses
     return Pose.from_array(poses, parameter=parameter)

@@ -69,7 +69,26 @@ class Material:
     def from_loss_tangent(
         cls, name: str, relative_permittivity: float, loss_tangent: float, frequency: float
     ) -> Material:
-        """Build a material from (ε_r, tan δ) quoted at ``frequency`` (Hz), as in Table 4.2."""
+        """Build a material from (ε_r, tan δ) quoted at ``frequency`` (Hz), as in Table 4.2.
+
+        The conductivity is ``σ = ω ε₀ ε_r tan δ`` at that frequency.
+
+        Parameters
+        ----------
+        name : str
+            The material's name.
+        relative_permittivity : float
+            ``ε_r``.
+        loss_tangent : float
+            ``tan δ`` (≥ 0).
+        frequency : float
+            Frequency at which ``tan δ`` is quoted, Hz (> 0).
+
+        Returns
+        -------
+        Material
+            The material, conductivity in S/m.
+        """
         frequency = check_positive("frequency", frequency)
         loss_tangent = check_nonnegative("loss_tangent", loss_tangent)
         omega = 2.0 * np.pi * frequency
@@ -77,13 +96,37 @@ class Material:
         return cls(name, sigma, relative_permittivity)
 
     def admittivity(self, frequency: float) -> complex:
-        """Complex admittivity ``σ + iωε₀ε_r`` in S/m at ``frequency`` in Hz (0 for DC)."""
+        """Complex admittivity ``σ + iωε₀ε_r`` in S/m at ``frequency`` in Hz (0 for DC).
+
+        Parameters
+        ----------
+        frequency : float
+            Frequency, Hz (≥ 0).
+
+        Returns
+        -------
+        complex
+            Admittivity, S/m.
+        """
         frequency = check_nonnegative("frequency", frequency)
         omega = 2.0 * np.pi * frequency
         return complex(self.conductivity, omega * VACUUM_PERMITTIVITY * self.relative_permittivity)
 
     def contrast(self, medium: Material, frequency: float) -> complex:
-        """Admittivity contrast ``κ = γ_self / γ_medium`` at ``frequency`` (Hz)."""
+        """Admittivity contrast ``κ = γ_self / γ_medium`` at ``frequency`` (Hz).
+
+        Parameters
+        ----------
+        medium : Material
+            The surrounding medium (usually water).
+        frequency : float
+            Frequency, Hz (≥ 0).
+
+        Returns
+        -------
+        complex
+            The contrast κ (dimensionless).
+        """
         return self.admittivity(frequency) / medium.admittivity(frequency)
 
 

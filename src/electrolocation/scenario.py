@@ -18,7 +18,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from ._validation import closest
 from .errors import ConfigError, UnknownNameError
@@ -29,6 +37,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "DEFAULT_DOUBLE_POLE",
     "Scenario",
     "apply_overrides",
     "builtin_scenarios",
@@ -39,7 +48,9 @@ __all__ = [
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # NaN and ±inf are valid TOML floats but never a valid setting (a radius of inf, a pose
+    # of nan): refused with the key named, like any other bad value
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 Boundary = Literal["conductor", "insulator"]
@@ -85,6 +96,9 @@ class SceneEnvironment(_Section):
     panel_size: float = Field(0.01, gt=0, description="m, largest boundary panel")
     dimension: Literal["2.5d", "2d"] = "2.5d"
     depth: float | None = Field(None, gt=0, description="m, finite water depth")
+    scene_model: Literal["fast", "direct"] = Field(
+        "fast", description="fast: the BEM tabulated once and cached "
+        "(electrolocation.field.fast); direct: a BEM solve per image")
 
 
 Environment = Annotated[
@@ -99,10 +113,23 @@ _ENVIRONMENTS = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
                  "arena": ArenaEnvironment, "scene": SceneEnvironment}
 
 
+class SensorNoiseSection(_Section):
+    """Image noise in simulation (:class:`electrolocation.noise.SensorNoise`); all zero: off."""
+
+    noise: float = Field(0.0, ge=0, description="V RMS per sample of the raw waveform")
+    samples: int = Field(781, ge=1, description="samples per reading (image noise: noise/√N)")
+    gain_tolerance: float = Field(0.0, ge=0, description="std of the receptor gains")
+    offset_spread: float = Field(0.0, ge=0, description="V, std of the image offsets")
+    drift_rate: float = Field(0.0, ge=0, description="V/s, std of the drift rates")
+    quantum: float = Field(0.0, ge=0, description="V, image quantisation step (0: none)")
+    seed: int | None = Field(None, ge=0, description="default: simulation.seed")
+
+
 class SensorSection(_Section):
-    receptors: int = Field(16, ge=3)
+    receptors: int = Field(16, ge=3, le=1024, description="at most sensor.MAX_RECEPTORS")
     radius: float = Field(0.0375, gt=0, description="m")
     current: float = Field(1e-3, gt=0, description="A")
+    noise: SensorNoiseSection = SensorNoiseSection()
 
 
 class VehicleSection(_Section):
@@ -111,9 +138,11 @@ class VehicleSection(_Section):
 
 
 class ReferenceSection(_Section):
-    """The desired steady state: a line (tunnel centre), a circle (wall following), the
-    steady-state trajectory of a corridor (Algorithm 2), or none (an obstacle field, where the
-    actual states are undefined)."""
+    """The desired steady state: a line, a circle, a corridor's trajectory, or none.
+
+    A line (tunnel centre), a circle (wall following), the steady-state trajectory of a
+    corridor (Algorithm 2), or none (an obstacle field, where the actual states are undefined).
+    """
 
     kind: Literal["line", "circle", "steady-state", "none"] = "line"
     y0: float = Field(0.0, description="line: lateral position, m")
@@ -147,6 +176,18 @@ class ReferenceSection(_Section):
 
 
 class EstimatorSection(_Section):
+    kind: Literal["wfi", "wfi-kalman", "nonlinear", "ukf", "particle"] = Field(
+        "wfi", description="static WFI, or a filter/inversion on it (docs/estimation.md)")
+    particles: int = Field(256, ge=2, description="particle filter: particles per trajectory")
+    scale: bool = Field(False, description="ukf: carry the design tunnel's half-width as a "
+                                           "state (0.5–2.5 × the design's)")
+    measurement_noise: float | None = Field(
+        None, ge=0, description="V RMS per image value the filters assume (default: that of "
+                                "[sensor.noise])")
+    process_noise: float | None = Field(
+        None, ge=0, description="rad s^-1/2, the filters' turn-rate noise (default: each's)")
+    lateral_process_noise: float | None = Field(
+        None, ge=0, description="m s^-1/2, the filters' lateral noise (default: each's)")
     extraction: Literal["designed", "sinusoidal", "mixed"] = "designed"
     harmonics: int = Field(4, ge=1)
     rectify: bool | None = Field(None, description="default: true for 'mixed', else false")
@@ -162,9 +203,32 @@ class EstimatorSection(_Section):
         (0.0, 0.0, 0.0), description="design pose in the design environment (x, y, θ)")
 
 
-class ControllerSection(_Section):
-    """Gains from a double pole (the text's real-root rule), a pole pair, or given directly."""
+#: Closed-loop double pole (1/s) used when a scenario gives no gains (no ``[controller]``, or
+#: one without ``double_pole``, ``poles``, ``k_y`` or ``k_theta``): the tunnel's (§3.5.1).
+DEFAULT_DOUBLE_POLE = -1.75
 
+
+class ControllerSection(_Section):
+    """Gains from a double pole (the text's real-root rule), a pole pair, or given directly.
+
+    With none of ``double_pole``, ``poles``, ``k_y`` and ``k_theta`` given (in particular
+    without a ``[controller]`` section) the gains come from ``double_pole =
+    DEFAULT_DOUBLE_POLE`` (−1.75 1/s).
+    """
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_gains(cls, data: Any) -> Any:
+        gains = ("double_pole", "poles", "k_y", "k_theta")
+        if isinstance(data, dict) and all(data.get(key) is None for key in gains):
+            return {**data, "double_pole": DEFAULT_DOUBLE_POLE}
+        return data
+
+    kind: Literal["static", "hinf"] = Field(
+        "static", description="the static gains, or the H∞ design (needs the hinf extra)")
+    bandwidth: float = Field(0.5, gt=0, description="hinf: rad/s")
+    command_scale: float = Field(0.1, gt=0, description="hinf: rad/s per noise std")
+    width_uncertainty: float = Field(0.1, ge=0, lt=1, description="hinf: relative half-width")
     double_pole: float | None = Field(None, lt=0, description="1/s")
     poles: tuple[float, float] | None = Field(None, description="1/s, both negative")
     k_y: float | None = Field(None, description="rad/(m s)")
@@ -190,10 +254,20 @@ class ControllerSection(_Section):
 
 class SimulationSection(_Section):
     duration: float = Field(20.0, gt=0, description="s")
-    control_period: float = Field(0.05, gt=0, description="s")
+    control_period: float = Field(0.05, gt=0, description="s, at most duration")
     initial_poses: list[tuple[float, float, float]] = Field(min_length=1)
     finish_x: float | None = Field(None, description="m: a trajectory ends when x reaches it")
     seed: int = Field(0, ge=0, description="recorded with every result")
+
+    @field_validator("control_period")
+    @classmethod
+    def _period_within_duration(cls, value: float, info: ValidationInfo) -> float:
+        duration = info.data.get("duration")
+        if duration is not None and value > duration:
+            raise ValueError(f"the control period ({value:g} s) must not be longer than "
+                             f"simulation.duration ({duration:g} s): the run would be one "
+                             "step")
+        return value
 
 
 class Scenario(_Section):
@@ -268,7 +342,24 @@ def _convert(error: ValidationError, source: str, data: dict,
 
 
 def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
-    """Validate a scenario given as a dictionary (the parsed TOML)."""
+    """Validate a scenario given as a dictionary (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML (sections as nested dictionaries).
+    source : str, default "<scenario>"
+        Where it came from, for error messages.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        When a section or value is invalid (with the key's path and suggestions).
+    """
     try:
         return Scenario.model_validate(data)
     except ValidationError as error:
@@ -283,7 +374,28 @@ def _parse_value(text: str) -> Any:
 
 
 def apply_overrides(data: dict, overrides: list[str], source: str = "--set") -> dict:
-    """Return a copy of ``data`` with ``section.key=value`` overrides applied (TOML values)."""
+    """Return a copy of ``data`` with ``section.key=value`` overrides applied (TOML values).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML; it is not modified.
+    overrides : list of str
+        ``section.key=value`` items, applied in order; missing sections are created, and a
+        value that is not valid TOML is kept as a string.
+    source : str, default "--set"
+        The option the overrides came from, for error messages.
+
+    Returns
+    -------
+    dict
+        A deep copy of ``data`` with the overrides applied.
+
+    Raises
+    ------
+    ConfigError
+        When an item has no ``=`` or no key, or a key's parent is not a section.
+    """
     import copy
 
     result = copy.deepcopy(data)
@@ -315,7 +427,13 @@ def _read(name_or_path: str | Path) -> tuple[dict, str]:
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ConfigError(str(path), "", "no such scenario file")
-        text, source = path.read_text(encoding="utf-8"), str(path)
+        source = str(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as error:
+            raise ConfigError(source, "", f"not UTF-8 text: {error}") from None
+        except OSError as error:
+            raise ConfigError(source, "", f"cannot be read: {error.strerror or error}") from None
     else:
         names = builtin_scenarios()
         if str(name_or_path) not in names:
@@ -344,6 +462,25 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
     """Load a built-in scenario by name, or a TOML file by path, with optional overrides.
 
     A scene environment's ``scene`` path is taken relative to the scenario file.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A built-in scenario's name (see :func:`builtin_scenarios`), or a path to a ``.toml``
+        file.
+    overrides : list of str, optional
+        ``section.key=value`` overrides (:func:`apply_overrides`, the CLI's ``--set``).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, unreadable, not TOML, or invalid.
+    UnknownNameError
+        When no built-in scenario has that name.
     """
     data, source = _read(name_or_path)
     path = Path(name_or_path)
@@ -356,5 +493,16 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
 
 
 def dump_scenario(scenario: Scenario) -> str:
-    """The resolved scenario as TOML text (defaults filled in; loadable again)."""
+    """The resolved scenario as TOML text (defaults filled in; loadable again).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (unset optional values are left out).
+
+    Returns
+    -------
+    str
+        TOML text.
+    """
     return tomli_w.dumps(scenario.model_dump(mode="json", exclude_none=True))

@@ -14,9 +14,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_int_at_least, check_positive
+from .errors import ParameterError
 from .geometry import Pose, as_pose
 
-__all__ = ["RingSensor"]
+__all__ = ["MAX_RECEPTORS", "RingSensor"]
+
+#: Most receptors a :class:`RingSensor` may have. The rig has 16; images, designs and the
+#: boundary-element systems grow with the count (a design's ``C`` is ``m × 2``, a BEM solve
+#: per receptor), and past a few hundred receptors on a ring of centimetres the electrodes
+#: overlap any physical size. The bound keeps a mistyped count from running without end.
+MAX_RECEPTORS = 1024
 
 
 @dataclass(frozen=True)
@@ -26,7 +33,7 @@ class RingSensor:
     Parameters
     ----------
     receptors : int, default 16
-        Number of receptors ``m`` (at least 3).
+        Number of receptors ``m`` (at least 3, at most :data:`MAX_RECEPTORS` = 1024).
     radius : float, default 0.0375
         Ring radius ``R`` in metres (the rig's sensor, §5.2).
     current : float, default 1e-3
@@ -40,6 +47,9 @@ class RingSensor:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "receptors", check_int_at_least("receptors", self.receptors, 3))
+        if self.receptors > MAX_RECEPTORS:
+            raise ParameterError("receptors", self.receptors,
+                                 f"must be at most {MAX_RECEPTORS} (MAX_RECEPTORS)")
         object.__setattr__(self, "radius", check_positive("sensor radius", self.radius))
         object.__setattr__(self, "current", check_positive("current", self.current))
 
@@ -61,6 +71,7 @@ class RingSensor:
         Parameters
         ----------
         poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
 
         Returns
         -------
@@ -78,7 +89,18 @@ class RingSensor:
         )
 
     def electrode_positions(self, poses: Pose | object) -> np.ndarray:
-        """Positions of ``[source, receptors …]``, shape ``(..., m+1, 2)``, in metres."""
+        """Positions of ``[source, receptors …]``, shape ``(..., m+1, 2)``, in metres.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad); the source sits at the pose's centre.
+
+        Returns
+        -------
+        ndarray, shape ``(..., m+1, 2)``
+            The source, then the receptors, m.
+        """
         pose = as_pose(poses)
         centre = np.stack([pose.x, pose.y], axis=-1)[..., None, :]
         return np.concatenate([centre, self.receptor_positions(pose)], axis=-2)

@@ -34,7 +34,18 @@ class Unicycle:
         )
 
     def limit(self, turn_rate: np.ndarray) -> np.ndarray:
-        """Clip commands to ``±turn_rate_limit``."""
+        """Clip commands to ``±turn_rate_limit``.
+
+        Parameters
+        ----------
+        turn_rate : array_like
+            Commanded turn rates, rad/s, any shape.
+
+        Returns
+        -------
+        ndarray
+            The clipped turn rates, rad/s, same shape.
+        """
         return np.clip(turn_rate, -self.turn_rate_limit, self.turn_rate_limit)
 
     def step(self, poses: np.ndarray, turn_rate: np.ndarray, duration: float) -> np.ndarray:
@@ -43,6 +54,7 @@ class Unicycle:
         Parameters
         ----------
         poses : ndarray, shape ``(..., 3)``
+            Poses (m, m, rad).
         turn_rate : ndarray, shape ``(...)``
             Commanded turn rate in rad/s (clipped to the limit).
         duration : float

@@ -121,7 +121,18 @@ class FourierBasis:
         return np.array(rows)
 
     def outputs(self, images: np.ndarray) -> np.ndarray:
-        """WFI outputs ``v_i = Σ_k Φ_k F_i(γ_k) δγ``; images ``(..., m)`` → ``(..., 2n + 1)``."""
+        """WFI outputs ``v_i = Σ_k Φ_k F_i(γ_k) δγ``; images ``(..., m)`` → ``(..., 2n + 1)``.
+
+        Parameters
+        ----------
+        images : array_like, shape ``(..., m)``
+            Electric images, V.
+
+        Returns
+        -------
+        ndarray, shape ``(..., 2n + 1)``
+            The outputs ``a₀, a₁, b₁, …, a_n, b_n``, V·rad.
+        """
         return np.asarray(images) @ self.functions.T * self.delta_gamma
 
 
@@ -203,9 +214,10 @@ class Estimator:
 class Design:
     """The result of Algorithm 1 at one operating point.
 
-    Attributes
+    Parameters
     ----------
     basis : FourierBasis
+        The Fourier basis at the receptor angles.
     operating_point : Pose
         The scalar pose about which the outputs were linearised.
     C : ndarray, shape ``(2n + 1, 2)``
@@ -246,6 +258,27 @@ class Design:
         extractions (default ``(1, 2)``, and ``(1, 4)`` for mixed as in §3.6.2). With
         absolute-valued images in a mixed tunnel, ``sin 4γ``'s heading estimate changes sign
         across the tunnel while ``sin 2γ``'s does not (``docs/environments.md``).
+
+        Parameters
+        ----------
+        kind : {"designed", "sinusoidal", "mixed"}, default "designed"
+            The extraction functions (:data:`EXTRACTIONS`).
+        orders : (int, int), optional
+            Harmonic orders ``(n_y, n_θ)`` of ``sin n γ`` for the sinusoidal and mixed
+            extractions; default ``(1, 4)`` for a design on absolute-valued images
+            (``rectify=True``), else ``(1, 2)``. Not allowed with ``"designed"``.
+
+        Returns
+        -------
+        Estimator
+            ``q̂ = W (Φ − Φ₀)`` with the chosen functions.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown ``kind`` or invalid ``orders``.
+        DesignError
+            For ``"mixed"`` without ``rectify``, or functions that do not observe both states.
         """
         check_choice("extraction", kind, EXTRACTIONS)
         if orders is not None and kind == "designed":
@@ -292,6 +325,7 @@ def design(
     model : FieldModel
         Any forward model with ``image(sensor, poses)``.
     sensor : RingSensor
+        The sensor.
     operating_point : Pose or array_like ``(x, y, θ)``
         The desired steady state (scalar pose).
     harmonics : int, default 4

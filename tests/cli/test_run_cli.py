@@ -6,11 +6,12 @@ import xarray as xr
 from electrolocation.cli import main
 
 
-def test_run_writes_the_results_folder(tmp_path, capsys):
+def test_run_writes_the_results_folder(tmp_path, capsys, check_png):
     out = tmp_path / "run"
     status = main(["run", "tunnel", "--out", str(out), "--set", "simulation.duration=3"])
-    assert status == 0
     summary = json.loads((out / "summary.json").read_text())
+    # 3 s is too short for every start to settle: the run's own result failed (exit 1)
+    assert summary["all_converged"] is False and status == 1
     assert summary["scenario"] == "tunnel"
     rows = summary["trajectories"]
     assert len(rows) >= 4
@@ -22,8 +23,9 @@ def test_run_writes_the_results_folder(tmp_path, capsys):
     assert data.sizes["time"] == 61 and data["image"].attrs["units"] == "V"
     np.testing.assert_allclose(data["y"].values[0], [row["initial_pose"][1] for row in rows])
     data.close()
+    # what the figures draw is tested in tests/plots; here, that the run wrote all of them
     for name in ("trajectories.png", "states.png", "command.png", "composite.png"):
-        assert (out / name).stat().st_size > 10_000
+        check_png(out / name)
     assert "settled" in capsys.readouterr().out
 
 
@@ -42,10 +44,14 @@ def test_design_json(capsys):
     assert payload["operating_point"] == [0.0, 0.0]
 
 
-def test_figures_ch3(tmp_path):
+def test_figures_ch3(tmp_path, capsys, check_png):
     assert main(["figures", "ch3", "--out", str(tmp_path)]) == 0
-    for name in ("fig3_1_extraction.png", "fig3_4_tunnel.png", "fig3_5_arena.png"):
-        assert (tmp_path / name).stat().st_size > 20_000
+    names = ("fig3_1_extraction.png", "fig3_7_extraction_abs.png", "fig3_4_tunnel.png",
+             "fig3_5_arena.png")
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(names)
+    assert capsys.readouterr().out.count("wrote ") == len(names)
+    for name in names:
+        check_png(tmp_path / name)
 
 
 

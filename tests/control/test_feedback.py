@@ -59,7 +59,27 @@ def test_insulating_gains_negate_and_scale():
 def test_command_is_linear_with_feedforward():
     controller = StaticFeedback(Gains(-20.0, -3.0), feedforward=0.2)
     estimates = np.array([[0.01, 0.1], [0.0, 0.0]])
-    np.testing.assert_allclose(controller.command(estimates), [-0.2 - 0.3 + 0.2, 0.2])
+    np.testing.assert_allclose(controller.law(estimates), [-0.2 - 0.3 + 0.2, 0.2])
+
+
+def test_controller_owns_its_integral_state():
+    # K_i = 2: u_k = K q_k + K_i I_k with I_{k+1} = I_k + y_k dt, I_0 = 0, per trajectory
+    controller = StaticFeedback(Gains(-20.0, -3.0), integral=2.0)
+    controller.reset(2)
+    dt = 0.1
+    first = controller.command(np.array([[0.01, 0.0], [0.02, 0.0]]), dt=dt)
+    np.testing.assert_allclose(first, [-0.2, -0.4])          # no integral yet
+    # only trajectory 1 is stepped: trajectory 0 keeps its integral
+    second = controller.command(np.array([[0.0, 0.0]]), dt=dt, index=np.array([1]))
+    np.testing.assert_allclose(second, [2.0 * 0.02 * dt])
+    np.testing.assert_allclose(controller.integral_state, [0.01 * dt, 0.02 * dt])
+    controller.reset(2)
+    np.testing.assert_array_equal(controller.integral_state, [0.0, 0.0])
+
+
+def test_controller_refuses_command_before_reset():
+    with pytest.raises(ParameterError, match="reset"):
+        StaticFeedback(Gains(-20.0, -3.0)).command(np.zeros((1, 2)), dt=0.1)
 
 
 def test_complex_poles_must_be_conjugate():

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from electrolocation.control.robust.fits import fit_power_law
 from electrolocation.errors import ParameterError
+from electrolocation.jobs.robust.fits import fit_power_law
 
 X = np.linspace(0.08, 0.30, 15)
 

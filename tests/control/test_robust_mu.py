@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from electrolocation.control.robust.mu import mu_lower_bound, mu_upper_bound
 from electrolocation.errors import ParameterError
+from electrolocation.jobs.robust.mu import mu_lower_bound, mu_upper_bound
 
 
 def _complex(rng, *shape):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from electrolocation.control.feedback import Gains, StaticFeedback, real_root_gains
-from electrolocation.control.robust import DesignedC, TunnelRow, simulate_widths
 from electrolocation.errors import GeometryError, ParameterError
 from electrolocation.field import Tunnel
+from electrolocation.jobs.robust import DesignedC, TunnelRow, simulate_widths
 from electrolocation.navigate import ClosedLoop, LineReference
 from electrolocation.sensor import RingSensor
 from electrolocation.vehicle import Unicycle

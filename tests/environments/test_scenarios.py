@@ -2,7 +2,6 @@
 behaviour (issue: environments)."""
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -10,9 +9,9 @@ import pytest
 from electrolocation.assembly import assemble, settled_point
 from electrolocation.cli import main
 from electrolocation.control.feedback import Gains, calibrated_gains
-from electrolocation.errors import ConfigError, DesignError
+from electrolocation.errors import AccuracyWarning, ConfigError, DesignError
 from electrolocation.field.analytic import Tunnel
-from electrolocation.runner import metrics_with_convergence
+from electrolocation.results import metrics_with_convergence
 from electrolocation.scenario import builtin_scenarios, load_scenario
 from electrolocation.sensor import RingSensor
 from electrolocation.wfi import design
@@ -118,26 +117,31 @@ def test_chapter_4_tunnels_centre_without_collision(name):
 
 def test_run_tunnel_mixed_reports_the_settled_offset(tmp_path, capsys):
     out = tmp_path / "mixed"
-    assert main(["run", "tunnel-mixed", "--out", str(out), "--no-figures"]) == 0
+    status = main(["run", "tunnel-mixed", "--out", str(out), "--no-figures"])
     summary = json.loads((out / "summary.json").read_text())
+    # it settles off the centre line, so by the 5 mm / 2° rule it has not converged: exit 1
+    assert summary["all_converged"] is False and status == 1
     assert summary["settled_offset"] < -0.01
     assert summary["any_collided"] is False
     assert "settled lateral offset" in capsys.readouterr().out
 
 
-def test_a_tank_scenario_runs_from_the_cli_with_a_composite_figure(tmp_path):
+def test_a_tank_scenario_runs_from_the_cli_with_a_composite_figure(tmp_path, check_png,
+                                                                   monkeypatch):
     out = tmp_path / "tank"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    # an empty cache: the run uses the direct BEM and says how to build the fast table
+    monkeypatch.setenv("ELECTROLOCATION_CACHE", str(tmp_path / "cache"))
+    with pytest.warns(UserWarning, match="no cached fast model of scene 'tank-tunnel'"):
         status = main(["run", "tank-tunnel-mixed", "--out", str(out), "--quiet",
                        "--set", "environment.panel_size=0.02",
                        "--set", "simulation.initial_poses=[[-0.45, 0.03, 0.0]]"])
-    assert status == 0
     summary = json.loads((out / "summary.json").read_text())
+    # exit 1 is the convergence verdict (it settles at an offset), not a failure to run
+    assert status == (0 if summary["all_converged"] is not False else 1)
     row = summary["trajectories"][0]
     assert row["finished"] and not row["collided"] and row["min_clearance"] > 0
     assert summary["settled_offset"] < 0  # towards the wooden (lower) wall
-    assert (out / "composite.png").stat().st_size > 20_000
+    check_png(out / "composite.png")  # its content: tests/plots/test_navigation_figures.py
 
 
 def test_a_body_with_the_waters_own_material_is_invisible():
@@ -153,23 +157,28 @@ def test_a_body_with_the_waters_own_material_is_invisible():
     assert model.panels.count == 0
 
 
-def test_a_corridor_run_measures_states_against_the_steady_state(tmp_path):
+def test_a_corridor_run_measures_states_against_the_steady_state(tmp_path, check_png,
+                                                                 monkeypatch):
     """A shortened tank corridor: Algorithm 2's branches are in summary.json and the actual
     states are measured against them (finite, small where the run settles)."""
     out = tmp_path / "corridor"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    monkeypatch.setenv("ELECTROLOCATION_CACHE", str(tmp_path / "cache"))
+    # an empty cache: the direct BEM, and at these coarse 15 mm panels Algorithm 2's lateral
+    # scan passes receptors within a panel length of the corridor's walls, which is reported
+    with (pytest.warns(UserWarning, match="no cached fast model of scene 'tank-corridor'"),
+          pytest.warns(AccuracyWarning, match=r"mm from (obstacle 'upper|a boundary)")):
         status = main(["run", "tank-corridor-conductive", "--out", str(out), "--quiet",
                        "--set", "environment.panel_size=0.015",
                        "--set", "reference.stations=[-0.5, -0.3, 0.05]",
                        "--set", "simulation.initial_poses=[[-0.5, 0.0, 0.0]]",
                        "--set", "simulation.duration=4.0"])
-    assert status == 0
     summary = json.loads((out / "summary.json").read_text())
+    # exit 1 is the convergence verdict of a shortened run, not a failure to run
+    assert status == (0 if summary["all_converged"] is not False else 1)
     steady = summary["steady_state"]
     assert steady["branches"] and steady["branches"][0]["label"] == "A"
     assert steady["branches"][0]["x_range"][0] == pytest.approx(-0.5)
     row = summary["trajectories"][0]
     assert not row["collided"] and row["final_lateral_error"] is not None
     assert abs(row["final_lateral_error"]) < 0.03
-    assert (out / "composite.png").stat().st_size > 20_000
+    check_png(out / "composite.png")  # its content: tests/plots/test_navigation_figures.py

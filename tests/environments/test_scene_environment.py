@@ -1,7 +1,6 @@
 """Scene environments: material roles, per-obstacle panels, the tank, user-authored scenes."""
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -11,7 +10,8 @@ from electrolocation.errors import ConfigError
 from electrolocation.field.bem import BemModel
 from electrolocation.field.bem.panels import discretise
 from electrolocation.materials import PRESETS
-from electrolocation.navigate import ClosedLoop, NoReference, trajectory_metrics
+from electrolocation.navigate import ClosedLoop, NoReference
+from electrolocation.results import trajectory_metrics
 from electrolocation.scene import builders
 from electrolocation.scene.files import load_scene, parse_scene
 from electrolocation.scene.scene import Scene
@@ -86,7 +86,7 @@ def test_finish_line_stops_trajectories_and_no_reference_gives_no_states():
     assert np.isnan(trajectories.states).all()
 
 
-def test_a_user_scene_file_and_bitmap_run_with_the_same_command(tmp_path):
+def test_a_user_scene_file_and_bitmap_run_with_the_same_command(tmp_path, monkeypatch):
     """Environment authoring: a scene in TOML next to the scenario, and one drawn as a bitmap."""
     import matplotlib.image
 
@@ -116,8 +116,9 @@ finish_x = 0.2
 initial_poses = [[-0.2, 0.01, 0.0]]
 """, encoding="utf-8")
     out = tmp_path / "out"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    # with an empty cache the run falls back to the direct BEM and says how to build the table
+    monkeypatch.setenv("ELECTROLOCATION_CACHE", str(tmp_path / "cache"))
+    with pytest.warns(UserWarning, match="no cached fast model of scene 'drawn'"):
         assert main(["run", str(scenario), "--out", str(out), "--quiet", "--no-figures"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["trajectories"][0]["collided"] is False

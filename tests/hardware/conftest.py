@@ -20,7 +20,9 @@ import re
 import select
 import threading
 import time
+import types
 from pathlib import Path
+from unittest.mock import create_autospec
 
 import pytest
 
@@ -95,7 +97,8 @@ class _PtyPeer:
 
 
 class GrblPeer(_PtyPeer):
-    """GRBL 1.1, 4 axes (X Y Z A): ok/error, status reports, alarms, ``!``, ``~``, Ctrl-X.
+    """GRBL 1.1, 4 axes (X Y Z A) or ``axes="XYZ"`` (a stock 3-axis board): ok/error, status
+    reports, alarms, ``!``, ``~``, Ctrl-X.
 
     Motion is simulated in real time at ``speed_up`` × the programmed rate (inverse-time G93
     or G94 feeds). Fault knobs: ``error_on`` (regex → error code), ``alarm_on_move`` (index of
@@ -103,8 +106,10 @@ class GrblPeer(_PtyPeer):
     short), ``drop_on_move`` (index of the move during which the link dies).
     """
 
-    def __init__(self, *, speed_up: float = 50.0, homing: bool = False) -> None:
-        self.position = [0.0, 0.0, 0.0, 0.0]  # mm, mm, mm, deg
+    def __init__(self, *, speed_up: float = 50.0, homing: bool = False,
+                 axes: str = "XYZA") -> None:
+        self.axes = axes
+        self.position = [0.0] * len(axes)  # mm, mm, mm, deg
         self.state = "Alarm" if homing else "Idle"
         self.speed_up = speed_up
         self.error_on: dict[str, int] = {}
@@ -146,7 +151,8 @@ class GrblPeer(_PtyPeer):
     def report(self) -> str:
         state = "Hold:0" if self.state == "Hold" else self.state
         pos = ",".join(f"{v:.3f}" for v in self.position)
-        return f"<{state}|MPos:{pos}|FS:0,0|WCO:0.000,0.000,0.000,0.000>"
+        offset = ",".join(["0.000"] * len(self.axes))
+        return f"<{state}|MPos:{pos}|FS:0,0|WCO:{offset}>"
 
     def feed(self, buffer: bytes) -> bytes:
         out = bytearray()
@@ -192,7 +198,7 @@ class GrblPeer(_PtyPeer):
             self.send("ok")
             return
         if line == "$H":
-            self.position = [0.0, 0.0, 0.0, 0.0]
+            self.position = [0.0] * len(self.axes)
             self.state = "Idle"
             self.send("ok")
             return
@@ -202,7 +208,7 @@ class GrblPeer(_PtyPeer):
         words = dict(re.findall(r"([A-Z])(-?\d+(?:\.\d*)?)", line.replace(" ", "")))
         if "1" == words.get("G") or " G1 " in f" {line} ":
             target = [float(words.get(axis, current))
-                      for axis, current in zip("XYZA", self.position, strict=True)]
+                      for axis, current in zip(self.axes, self.position, strict=True)]
             if "F" not in words:
                 self.send("error:22")
                 return
@@ -369,3 +375,69 @@ def replay():
         return ReplaySerial(DATA / name)
 
     return load
+
+
+@pytest.fixture
+def fake_linuxcnc():
+    """A fake ``linuxcnc`` module: (module, state) with the commanded MDI lines."""
+    module = types.SimpleNamespace(
+        STATE_ON=4, MODE_MDI=3, MODE_MANUAL=1, INTERP_IDLE=1, NML_ERROR=1, OPERATOR_ERROR=11,
+    )
+    state = {"pos": [0.0] * 9, "mdi": []}
+
+    class Stat:
+        task_state, interp_state, inpos, linear_units = 4, 1, True, 1.0
+        g5x_offset = g92_offset = (0.0,) * 9
+
+        def poll(self):
+            self.actual_position = tuple(state["pos"])
+
+    class Command:
+        def mode(self, mode):
+            pass
+
+        def wait_complete(self, timeout=5.0):
+            return 1
+
+        def mdi(self, line):
+            state["mdi"].append(line)
+            words = {w[0]: w[1:] for w in line.split()}
+            for i, axis in ((0, "X"), (1, "Y"), (3, "A")):
+                if axis in words:
+                    state["pos"][i] = float(words[axis])
+
+        def abort(self):
+            state["mdi"].append("abort")
+
+        def home(self, joint):
+            state["pos"] = [0.0] * 9
+
+    class Errors:
+        def poll(self):
+            return None
+
+    module.stat, module.command, module.error_channel = Stat, Command, Errors
+    return module, state
+
+
+@pytest.fixture
+def fake_nidaqmx(monkeypatch):
+    """Strict fakes of the installed nidaqmx classes: every call must match its signature.
+
+    Skips only the tests that use it when nidaqmx is not installed.
+    """
+    nidaqmx = pytest.importorskip("nidaqmx")
+    from nidaqmx.stream_readers import AnalogMultiChannelReader
+    from nidaqmx.task import InStream, Timing
+    from nidaqmx.task.collections import AIChannelCollection
+
+    task = create_autospec(nidaqmx.Task, instance=True)
+    task.ai_channels = create_autospec(AIChannelCollection, instance=True)
+    task.timing = create_autospec(Timing, instance=True)
+    task.in_stream = create_autospec(InStream, instance=True)
+    task.timing.ai_conv_rate = 250_000.0
+    reader = create_autospec(AnalogMultiChannelReader, instance=True)
+    monkeypatch.setattr(nidaqmx, "Task", create_autospec(nidaqmx.Task, return_value=task))
+    monkeypatch.setattr("nidaqmx.stream_readers.AnalogMultiChannelReader",
+                        create_autospec(AnalogMultiChannelReader, return_value=reader))
+    return task, reader

@@ -21,29 +21,10 @@ from electrolocation.hardware.daq import (
 from electrolocation.hardware.signal import SignalChain
 from electrolocation.sensor import RingSensor
 
-nidaqmx = pytest.importorskip("nidaqmx")
-from nidaqmx.constants import AcquisitionType, TerminalConfiguration  # noqa: E402
-from nidaqmx.stream_readers import AnalogMultiChannelReader  # noqa: E402
-from nidaqmx.task import InStream, Timing  # noqa: E402
-from nidaqmx.task.collections import AIChannelCollection  # noqa: E402
-
-
-@pytest.fixture
-def fake_nidaqmx(monkeypatch):
-    """Strict fakes: every call must match the installed nidaqmx signatures."""
-    task = create_autospec(nidaqmx.Task, instance=True)
-    task.ai_channels = create_autospec(AIChannelCollection, instance=True)
-    task.timing = create_autospec(Timing, instance=True)
-    task.in_stream = create_autospec(InStream, instance=True)
-    task.timing.ai_conv_rate = 250_000.0
-    reader = create_autospec(AnalogMultiChannelReader, instance=True)
-    monkeypatch.setattr(nidaqmx, "Task", create_autospec(nidaqmx.Task, return_value=task))
-    monkeypatch.setattr("nidaqmx.stream_readers.AnalogMultiChannelReader",
-                        create_autospec(AnalogMultiChannelReader, return_value=reader))
-    return task, reader
-
 
 def test_nidaq_configures_a_finite_multichannel_task(fake_nidaqmx):
+    from nidaqmx.constants import AcquisitionType, TerminalConfiguration
+
     task, reader = fake_nidaqmx
 
     def fill(data, number_of_samples_per_channel, timeout):
@@ -67,6 +48,8 @@ def test_nidaq_configures_a_finite_multichannel_task(fake_nidaqmx):
 
 
 def test_nidaq_timeout_and_errors_are_mapped(fake_nidaqmx):
+    import nidaqmx
+
     task, reader = fake_nidaqmx
     daq = NidaqDaq("Dev1/ai0:3")
     reader.read_many_sample.side_effect = nidaqmx.errors.DaqReadError(
@@ -80,6 +63,7 @@ def test_nidaq_timeout_and_errors_are_mapped(fake_nidaqmx):
 
 
 def test_missing_driver_names_what_to_install(monkeypatch):
+    nidaqmx = pytest.importorskip("nidaqmx")
     monkeypatch.setattr(nidaqmx, "Task", create_autospec(
         nidaqmx.Task, side_effect=nidaqmx.errors.DaqNotFoundError("no NI-DAQmx", -1)))
     with pytest.raises(DriverMissingError, match="NI-DAQmx driver") as info:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -85,49 +84,8 @@ def test_trapezoid_and_simulated_stage_limits():
     assert stage.position()[0] == pytest.approx(0.1)  # position kept, as GRBL does
 
 
-def _fake_linuxcnc():
-    module = types.SimpleNamespace(
-        STATE_ON=4, MODE_MDI=3, MODE_MANUAL=1, INTERP_IDLE=1, NML_ERROR=1, OPERATOR_ERROR=11,
-    )
-    state = {"pos": [0.0] * 9, "mdi": []}
-
-    class Stat:
-        task_state, interp_state, inpos, linear_units = 4, 1, True, 1.0
-        g5x_offset = g92_offset = (0.0,) * 9
-
-        def poll(self):
-            self.actual_position = tuple(state["pos"])
-
-    class Command:
-        def mode(self, mode):
-            pass
-
-        def wait_complete(self, timeout=5.0):
-            return 1
-
-        def mdi(self, line):
-            state["mdi"].append(line)
-            words = {w[0]: w[1:] for w in line.split()}
-            for i, axis in ((0, "X"), (1, "Y"), (3, "A")):
-                if axis in words:
-                    state["pos"][i] = float(words[axis])
-
-        def abort(self):
-            state["mdi"].append("abort")
-
-        def home(self, joint):
-            state["pos"] = [0.0] * 9
-
-    class Errors:
-        def poll(self):
-            return None
-
-    module.stat, module.command, module.error_channel = Stat, Command, Errors
-    return module, state
-
-
-def test_linuxcnc_stage_with_a_fake_module():
-    module, state = _fake_linuxcnc()
+def test_linuxcnc_stage_with_a_fake_module(fake_linuxcnc):
+    module, state = fake_linuxcnc
     stage = LinuxCncStage(module=module, poll_interval=0.001)
     stage.move_to(0.02, 0.01, np.pi / 2, 0.05)
     assert state["mdi"][-1].startswith("G90 G21 G93 G1 X20.0000 Y10.0000 A90.0000 F")

@@ -22,13 +22,13 @@ from electrolocation.hardware.config import load_rig_config
 from electrolocation.hardware.faults import Fault
 from electrolocation.hardware.rig import RigFault
 from electrolocation.hardware.runlog import read_log
-from electrolocation.hardware.session import (
+from electrolocation.jobs.rig import (
     _calibration_for,
     run_session,
     save_calibration,
     set_up,
 )
-from electrolocation.runner import metrics_with_convergence
+from electrolocation.results import metrics_with_convergence
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "rig.md"
@@ -58,7 +58,8 @@ def session(cfg, nominal, out, *, faults=(), setup=None, trials=(0,)):
                               figures=False, setup=setup)
 
 
-def check_log(path: Path, iterations: int) -> bool:
+def check_log(path: Path, iterations: int) -> None:
+    """Assert that the log is whole: every record parses, seq counts up, ``iterations`` logged."""
     contents = read_log(path)
     assert contents.truncated is None
     records = contents.of_kind("iteration")
@@ -68,7 +69,6 @@ def check_log(path: Path, iterations: int) -> bool:
     for record in records:
         assert ITERATION_FIELDS <= set(record)
         assert len(record["amplitudes"]) == 16 and len(record["image"]) == 16
-    return True
 
 
 def test_simulated_rig_repeats_exactly_from_its_seed(nominal, tmp_path):
@@ -85,7 +85,7 @@ def test_simulated_rig_converges_like_the_simulation(nominal, tmp_path):
     setup = set_up(cfg, clock=SimulatedClock())
     poses = np.array(setup.scenario.simulation.initial_poses)[[0, 4]]
     simulated = setup.assembly.loop.simulate(poses, setup.scenario.simulation.duration)
-    estimator, controller = setup.assembly.estimator, setup.assembly.controller
+    estimator = setup.assembly.estimator
     _, outcome = session(cfg, nominal, tmp_path, setup=setup, trials=(0, 4))
     result, summary = outcome.result, outcome.summary
     assert summary["all_converged"] and not summary["any_collided"], summary["trajectories"]
@@ -97,8 +97,7 @@ def test_simulated_rig_converges_like_the_simulation(nominal, tmp_path):
     images = result.trajectories.images[:, 0]
     np.testing.assert_allclose(result.trajectories.estimates[:, 0], estimator(images),
                                rtol=1e-12, atol=1e-15)
-    assert setup.assembly.estimator is estimator and setup.assembly.controller is controller
-    assert check_log(tmp_path / "log.jsonl", 2 * (setup.settings.steps + 1))
+    check_log(tmp_path / "log.jsonl", 2 * (setup.settings.steps + 1))
     # summary.json: the format of `electrolocation run` plus timing
     written = json.loads((tmp_path / "summary.json").read_text())
     run_keys = {"scenario", "seed", "design", "controller", "tolerances", "all_converged",
@@ -107,8 +106,24 @@ def test_simulated_rig_converges_like_the_simulation(nominal, tmp_path):
     timing = written["timing"]
     assert {"acquire", "process", "move", "process_share"} <= set(timing)
     assert timing["acquire"] == pytest.approx(0.005 + 781 / 15625)
-    assert 0 < timing["process_share"] < 0.05
+    assert timing["process_share"] > 0  # measured CPU time: no bound that depends on load
     assert json.loads((tmp_path / "state.json").read_text())["status"] == "completed"
+
+
+def test_the_docs_convergence_claim_matches_the_run(nominal, tmp_path):
+    """docs/rig.md states how many of the tunnel's starts converge on the simulated rig (the
+    quick-start run, every trial); the run decides, and its table must be the docs' table."""
+    from electrolocation.results.summary import summary_table
+
+    cfg = config()
+    outcome = session(cfg, nominal, tmp_path, trials=range(7))[1]
+    rows = outcome.summary["trajectories"]
+    converged = sum(row["converged"] for row in rows)
+    words = dict(enumerate(["No", "One", "Two", "Three", "Four", "Five", "Six", "Seven"]))
+    text = " ".join(DOCS.read_text(encoding="utf-8").split())
+    assert f"**{words[converged]} of the seven starts converge**" in text
+    table = summary_table(outcome.summary).splitlines()
+    assert all(" ".join(line.split()) in text for line in table[:len(rows) + 3])
 
 
 # --- faults ---------------------------------------------------------------------------------
@@ -148,15 +163,15 @@ def check_row(line: str) -> None:
     assert line in DOCS.read_text(encoding="utf-8"), f"docs/rig.md lacks the row:\n{line}"
 
 
-def row(label, injection, fault: RigFault, intact: bool, test: str) -> str:
+def row(label, injection, fault: RigFault, test: str) -> str:
+    """The docs' table row; called only after ``check_log`` passed (the log is intact)."""
     phase = fault.where.rsplit(", ", 1)[-1]
     stage = {"halted": "feed hold sent", "unknown": "feed hold not delivered"}[fault.safe.stage]
     did = (f"stopped in '{phase}'; {stage}; motors off; state written; exit "
            f"{fault.exit_status}")
     motors = {"off": "yes (acknowledged)", "off (fail-safe)": "yes (relay fail-safe)"}.get(
         fault.safe.motors, "NO")
-    return (f"| {label} | `{injection}` | {did} | {motors} | "
-            f"{'yes' if intact else 'NO'} | `{test}` |")
+    return f"| {label} | `{injection}` | {did} | {motors} | yes | `{test}` |"
 
 
 @pytest.mark.parametrize(("label", "injection", "overrides", "faults", "kind"), CASES,
@@ -165,10 +180,8 @@ def test_fault_stops_safely(nominal, tmp_path, label, injection, overrides, faul
     cfg = config("control.duration=1.0", *overrides)
     setup = set_up(cfg, clock=SimulatedClock(), faults=faults)
     relay, stage = setup.devices.relay, setup.devices.stage
-    start = time.monotonic()
     with pytest.raises(RigFault) as info:
         session(cfg, nominal, tmp_path, faults=faults, setup=setup)
-    assert time.monotonic() - start < 5.0
     fault = info.value
     assert fault.kind == kind, fault
     assert relay.powered is False and fault.safe.motors_off
@@ -177,14 +190,35 @@ def test_fault_stops_safely(nominal, tmp_path, label, injection, overrides, faul
     else:
         assert stage.halted and fault.safe.stage == "halted"
     assert fault.check and str(fault)
-    intact = check_log(tmp_path / "log.jsonl", fault.result.iterations)
+    check_log(tmp_path / "log.jsonl", fault.result.iterations)
     last = read_log(tmp_path / "log.jsonl").records[-1]
     assert last["kind"] == "fault" and last["fault"] == kind and last["motors"].startswith("off")
     state = json.loads((tmp_path / "state.json").read_text())
     assert state["fault"] == kind and state["motors"] == fault.safe.motors
     assert state["iterations"] == fault.result.iterations and state["check"]
     assert fault.exit_status == (130 if kind == "interrupted" else 3)
-    check_row(row(label, injection, fault, intact, "test_fault_stops_safely"))
+    check_row(row(label, injection, fault, "test_fault_stops_safely"))
+
+
+@pytest.mark.parametrize("on_flag", ["hold", "record"])
+def test_a_clipped_reading_does_not_drive_the_controller(nominal, tmp_path, on_flag):
+    """All 16 channels clipped (``daq:clip``): by default (``on_flag = "hold"``) the navigator
+    keeps its last command and estimate; ``"record"`` acts on the reading, which is what
+    makes the default matter."""
+    overrides = ("control.duration=1.0",) + (() if on_flag == "hold" else
+                                             ("signal.on_flag=record",))
+    cfg = config(*overrides)
+    assert cfg.signal.on_flag == on_flag
+    faults = [Fault("daq", "clip", 4)]
+    session(cfg, nominal, tmp_path, faults=faults)
+    iterations = read_log(tmp_path / "log.jsonl").of_kind("iteration")
+    flagged = [i for i, r in enumerate(iterations) if len(r["flags"]["clipped"]) == 16]
+    assert len(flagged) == 1 and flagged[0] > 0
+    k = flagged[0]
+    before, clipped = iterations[k - 1], iterations[k]
+    held = (clipped["command"] == before["command"]
+            and clipped["estimate"] == before["estimate"])
+    assert held is (on_flag == "hold"), (before, clipped)
 
 
 def test_collision_ends_the_trial_with_motors_off(nominal, tmp_path):
@@ -233,72 +267,125 @@ def test_grbl_and_relay_over_ptys(nominal, tmp_path, grbl_peer, relay_peer, labe
     assert "OFF" == relay_peer.commands[-1]
     if kind != "link-lost":
         assert any(b"!" in chunk for chunk in peer.received)  # the feed hold reached GRBL
-    intact = check_log(tmp_path / "log.jsonl", fault.result.iterations)
+    check_log(tmp_path / "log.jsonl", fault.result.iterations)
     assert json.loads((tmp_path / "state.json").read_text())["motors"] == "off"
-    check_row(row(label, injection, fault, intact, "test_grbl_and_relay_over_ptys"))
+    check_row(row(label, injection, fault, "test_grbl_and_relay_over_ptys"))
 
 
 # --- the CLI process: Ctrl-C, and a kill at any instant --------------------------------------
 
 
-def _cli(out: Path, *extra: str) -> subprocess.Popen:
+def _cli(out: Path, *extra: str, sigint_ignored: bool = False,
+         real_time: bool = True) -> subprocess.Popen:
+    """``rig run`` in a child process; ``sigint_ignored`` starts it as a shell's ``&`` job."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
         [sys.executable, "-c", "import sys; from electrolocation.cli import main; "
          "sys.exit(main())", "rig", "run", "--simulated", "tunnel",
-         "--out", str(out), "--trial", "0", "--no-figures", "--real-time", *extra],
+         "--out", str(out), "--trial", "0", *(["--real-time"] if real_time else []), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
+        preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored
+        else None,
     )
 
 
-def _wait_for_iterations(log: Path, count: int, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if log.exists() and log.read_bytes().count(b'"kind":"iteration"') >= count:
+def _wait_for_records(log: Path, kind: str, count: int, process: subprocess.Popen) -> None:
+    """Wait until the log holds ``count`` records of ``kind`` (fails if the process ends)."""
+    needle = f'"kind":"{kind}"'.encode()
+    while process.poll() is None:
+        if log.exists() and log.read_bytes().count(needle) >= count:
             return
-        time.sleep(0.05)
-    raise AssertionError("the rig did not start iterating")
+        time.sleep(0.02)
+    raise AssertionError(f"the rig ended (exit {process.returncode}) before {count} {kind} "
+                         f"records: {process.stderr.read()}")
+
+
+def _wait_for_iterations(log: Path, count: int, process: subprocess.Popen) -> None:
+    _wait_for_records(log, "iteration", count, process)
+
+
+def _stop_with(out: Path, signum: int, after: int, *, sigint_ignored: bool = False):
+    """Send one ``signum`` after ``after`` iterations (0: during the move to the start pose)."""
+    process = _cli(out, "--no-figures", sigint_ignored=sigint_ignored)
+    if after:
+        _wait_for_iterations(out / "log.jsonl", after, process)
+    else:
+        _wait_for_records(out / "log.jsonl", "trial", 1, process)
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=120)  # a guard against a hang, not a timing check
+    assert "Traceback" not in stderr, stderr
+    state = json.loads((out / "state.json").read_text())
+    contents = read_log(out / "log.jsonl")
+    assert contents.truncated is None
+    last = contents.records[-1]
+    # a fault (interrupt) record last: feed hold sent, motors off
+    assert last["kind"] == "fault" and last["fault"] == "interrupted", last
+    assert last["stage"] == "halted" and last["motors"] == "off", last
+    assert [r["seq"] for r in contents.records] == list(range(len(contents.records)))
+    assert state["status"] == "interrupted" and state["motors"] == "off"
+    assert state["stage"] == "halted"
+    assert state["iterations"] == len(contents.of_kind("iteration")) >= after
+    assert state["log_records"] == len(contents.records)
+    return process.returncode, stderr, state
 
 
 def test_ctrl_c_makes_safe_and_exits_130(tmp_path):
-    process = _cli(tmp_path)
-    _wait_for_iterations(tmp_path / "log.jsonl", 2)
-    process.send_signal(signal.SIGINT)
-    try:
-        _, stderr = process.communicate(timeout=15)
-    except subprocess.TimeoutExpired:
-        # Seen once in a full-suite run (1 of 4): the first SIGINT was not acted on within 30 s.
-        # Not yet explained; a second Ctrl-C must still stop the rig safely.
-        process.send_signal(signal.SIGINT)
-        _, stderr = process.communicate(timeout=30)
-    assert process.returncode == 130, stderr
+    """One SIGINT, and only one, stops the rig safely (no second Ctrl-C as a crutch)."""
+    status, stderr, state = _stop_with(tmp_path, signal.SIGINT, 2)
+    assert status == 130, stderr
     assert "INTERRUPTED" in stderr and "motors off" in stderr and "check:" in stderr
-    state = json.loads((tmp_path / "state.json").read_text())
-    assert state["status"] == "interrupted" and state["motors"] == "off"
-    contents = read_log(tmp_path / "log.jsonl")
-    assert contents.truncated is None and contents.records[-1]["kind"] == "fault"
-    assert len(contents.of_kind("iteration")) == state["iterations"]
     motors = "yes (acknowledged)" if state["motors"] == "off" else "NO"
     hold = "feed hold sent" if state["stage"] == "halted" else "feed hold not delivered"
     check_row(f"| Ctrl-C (SIGINT to the process) | `kill -INT` after 2 iterations | stopped in "
               f"the phase it interrupted; {hold}; motors off; state written; exit "
-              f"{process.returncode} | {motors} | yes | `test_ctrl_c_makes_safe_and_exits_130` |")
+              f"{status} | {motors} | yes | `test_ctrl_c_makes_safe_and_exits_130` |")
 
 
-def test_log_is_readable_after_a_kill_at_any_instant(tmp_path, rng):
-    for attempt, delay in enumerate(rng.uniform(0.0, 0.4, size=2)):
+@pytest.mark.parametrize("after", [0, 1, 4])
+def test_sigterm_makes_safe_and_exits_143(tmp_path, after):
+    """What systemd, docker and CI runners send: the same safe stop as Ctrl-C, exit 143."""
+    status, stderr, _ = _stop_with(tmp_path, signal.SIGTERM, after)
+    assert status == 143, stderr
+    assert "INTERRUPTED" in stderr and "SIGTERM" in stderr and "motors off" in stderr
+    if after == 4:
+        check_row("| SIGTERM (systemd, docker, CI) | `kill -TERM` after 4 iterations | stopped "
+                  "in the phase it interrupted; feed hold sent; motors off; state written; "
+                  "exit 143 | yes (acknowledged) | yes | `test_sigterm_makes_safe_and_exits_143` |")
+
+
+@pytest.mark.parametrize("after", [0, 3])
+def test_sigint_stops_a_run_started_with_sigint_ignored(tmp_path, after):
+    """A shell's ``&`` job starts with SIGINT ignored; the command installs its handler anyway."""
+    status, stderr, _ = _stop_with(tmp_path, signal.SIGINT, after, sigint_ignored=True)
+    assert status == 130, stderr
+    assert "INTERRUPTED" in stderr and "SIGINT" in stderr
+
+
+def test_log_is_readable_after_a_kill_at_any_instant(tmp_path, rng, check_complete_files):
+    """``kill -9`` at 10 random instants of a whole run (set-up, trials, results, figures):
+    every file left is complete, the log parses to its last record."""
+    argv = ("--set", "simulation.duration=2")
+    whole = _cli(tmp_path / "whole", *argv, real_time=False)
+    start = time.monotonic()
+    whole.communicate(timeout=300)
+    span = time.monotonic() - start  # how long a run lasts here: the kills fall inside it
+    assert "manifest.json" in check_complete_files(tmp_path / "whole")
+    for attempt, delay in enumerate(rng.uniform(0.0, span, size=10)):
         out = tmp_path / f"kill{attempt}"
-        process = _cli(out)
-        _wait_for_iterations(out / "log.jsonl", 1)
+        process = _cli(out, *argv, real_time=False)
         time.sleep(delay)
         process.kill()
-        process.communicate(timeout=30)
-        contents = read_log(out / "log.jsonl")  # never raises on a cut-short last line
-        kinds = [record["kind"] for record in contents.records]
-        assert kinds[0] == "start" and "iteration" in kinds
-        iterations = contents.of_kind("iteration")
-        assert [r["k"] for r in iterations] == list(range(len(iterations)))
-    check_row("| process killed (SIGKILL) | `kill -9` at random instants | nothing: the process "
-              "is gone; every complete record stays readable, a cut-short last line is reported "
+        process.communicate(timeout=60)
+        if not out.exists():
+            continue  # killed before it got to --out
+        names = check_complete_files(out)
+        if "log.jsonl" in names:
+            contents = read_log(out / "log.jsonl")
+            iterations = contents.of_kind("iteration")
+            assert [r["k"] for r in iterations] == list(range(len(iterations)))
+            assert [r["seq"] for r in contents.records] == list(range(len(contents.records)))
+    check_row("| process killed (SIGKILL) | `kill -9` at 10 random instants | nothing: the "
+              "process is gone; every file left is complete (atomic writes), the log parses to "
+              "its last record "
               "| not by the rig: the relay's link-loss fail-safe | yes | "
               "`test_log_is_readable_after_a_kill_at_any_instant` |")

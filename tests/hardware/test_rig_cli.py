@@ -10,7 +10,7 @@ import pytest
 from electrolocation.cli import main
 from electrolocation.errors import ConfigError
 from electrolocation.hardware.config import load_rig_config
-from electrolocation.hardware.session import resolve_scenario
+from electrolocation.jobs.rig import resolve_scenario
 
 RIG_TOML = """
 scenario = "tunnel"
@@ -32,9 +32,11 @@ driver = "serial"
 
 def test_rig_run_simulated_writes_everything(tmp_path, capsys):
     out = tmp_path / "rig"
-    assert main(["rig", "run", "--simulated", "tunnel", "--out", str(out), "--trial", "0",
-                 "--set", "simulation.duration=3"]) == 0
+    status = main(["rig", "run", "--simulated", "tunnel", "--out", str(out), "--trial", "0",
+                   "--set", "simulation.duration=3"])
     printed = capsys.readouterr().out
+    # 3 s is too short to settle: the run's own result failed, exit 1 (not 0, not a crash)
+    assert "NOT all converged" in printed and status == 1
     assert "processing's share of the loop" in printed and "acquire" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["timing"]) >= {"acquire", "process", "move", "stop", "start"}
@@ -42,7 +44,7 @@ def test_rig_run_simulated_writes_everything(tmp_path, capsys):
     assert len(summary["trajectories"]) == 1
     for name in ("log.jsonl", "state.json", "calibration.json", "rig.toml", "scenario.toml",
                  "trajectories.nc", "trajectories.png", "composite.png", "timing.png",
-                 "reading.png"):
+                 "reading.png", "manifest.json"):
         assert (out / name).exists(), name
 
 
@@ -62,9 +64,11 @@ def test_calibrate_then_run_with_it_and_check(tmp_path, capsys):
                  "--readings", "5"]) == 0
     data = json.loads(calibration.read_text())
     assert data["readings"] == 5 and data["metadata"]["sample_rate"] == 15625.0
+    # a 1 s run cannot settle: exit 1 (the run's own result), with every file written
     assert main(["rig", "run", "--simulated", "tunnel", "--out", str(tmp_path / "r"),
                  "--trial", "1", "--no-figures", "--quiet", "--calibration", str(calibration),
-                 "--set", "simulation.duration=1"]) == 0
+                 "--set", "simulation.duration=1"]) == 1
+    assert (tmp_path / "r" / "manifest.json").is_file()
     # a calibration of other settings is refused, naming the mismatch
     assert main(["rig", "run", "--simulated", "tunnel", "--out", str(tmp_path / "x"),
                  "--calibration", str(calibration), "--rig-set", "daq.samples=700"]) == 2

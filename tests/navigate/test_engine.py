@@ -9,7 +9,8 @@ from electrolocation import RingSensor
 from electrolocation.assembly import assemble
 from electrolocation.control import Gains, StaticFeedback, gains_from_poles
 from electrolocation.field import Tunnel
-from electrolocation.navigate import ClosedLoop, LineReference, Trajectories, trajectory_metrics
+from electrolocation.navigate import ClosedLoop, LineReference, Trajectories
+from electrolocation.results import trajectory_metrics
 from electrolocation.scenario import load_scenario
 from electrolocation.vehicle import Unicycle
 from electrolocation.wfi import Estimator, design

@@ -11,6 +11,10 @@ __all__ = ["register"]
 
 _SETS = ("ch2", "ch3", "ch4", "ch5", "robust", "mixed")
 
+#: What ``electrolocation figures`` writes into its folder (what ``--overwrite`` may replace).
+FIGURE_FILES = ("fig*.png", "robust_*.png", "mixed_study.png", "mixed_study.md", "runs",
+                "traceback.txt")
+
 #: Chapter 4's figures: (figure numbers, scenario) — composite figures, and for corridors the
 #: steady-state trajectory first (Figures 4.6, 4.8, 4.10).
 CH4 = (
@@ -30,14 +34,47 @@ CH5 = (
 )
 
 
+def save(figure, path: Path) -> Path:
+    """Save ``figure`` to ``path`` atomically (temporary name, fsync, rename).
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure.
+    path : Path
+        The PNG file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from ..plots._style import save as draw
+    from ..results.folder import atomic_path
+
+    with atomic_path(path) as temporary:
+        draw(figure, temporary)
+    return path
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``figures`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The command line's sub-commands.
+    """
     parser = subparsers.add_parser(
         "figures",
         help="regenerate the dissertation's figures",
         description="Write PNG counterparts of the dissertation's figures to a folder.",
     )
     parser.add_argument("set", help="which figures: " + ", ".join(_SETS))
-    parser.add_argument("--out", type=Path, default=Path("figures"), help="output folder")
+    parser.add_argument("--out", type=str, default="figures",
+                        help="output folder (new or empty unless --overwrite)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the figures (and runs/) of an earlier 'figures' run")
     parser.add_argument("--only", action="append", default=[], metavar="SCENARIO",
                         help="ch4/ch5: only these scenarios (repeatable)")
     parser.add_argument("--quick", action="store_true",
@@ -47,7 +84,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _ch2(out: Path) -> list[Path]:
     from ..field.analytic import Tunnel, Wall
-    from ..plots._style import save
     from ..plots.ch2 import image_variation
     from ..sensor import RingSensor
 
@@ -79,7 +115,6 @@ def _ch2(out: Path) -> list[Path]:
 def _ch3(out: Path) -> list[Path]:
     from ..assembly import assemble
     from ..field.analytic import Tunnel
-    from ..plots._style import save
     from ..plots.ch3 import extraction_figure
     from ..plots.navigation import composite_figure
     from ..scenario import load_scenario
@@ -112,8 +147,7 @@ def _ch3(out: Path) -> list[Path]:
 
 def _robust(out: Path) -> list[Path]:
     from ..control.feedback import Gains
-    from ..control.robust import THESIS_GAINS, THESIS_SPEED, ThesisC, analyse_robustness
-    from ..plots._style import save
+    from ..jobs.robust import THESIS_GAINS, THESIS_SPEED, ThesisC, analyse_robustness
     from ..plots.robust import fits_figure, mu_figure, width_figure
     from .robust import _DEFAULT_WIDTHS, _setup, parse_widths
 
@@ -135,18 +169,18 @@ def _robust(out: Path) -> list[Path]:
     ]
 
 
-def _scenario_figures(out: Path, table, only: list[str], chapter: int) -> list[Path]:
+def _scenario_figures(out: Path, table, only: list[str], chapter: int,
+                      interrupts=None) -> list[Path]:
     """Run the chapter's scenarios (results in ``out/runs/NAME``) and name their figures."""
     import time
 
     from ..errors import UnknownNameError
-    from ..plots._style import save
+    from ..jobs.scenario_run import run_scenario
     from ..plots.navigation import (
         composite_figure,
         initial_conditions_figure,
         steady_state_figure,
     )
-    from ..runner import run_scenario
     from ..scenario import load_scenario
 
     names = [row[-1] for row in table]
@@ -162,7 +196,8 @@ def _scenario_figures(out: Path, table, only: list[str], chapter: int) -> list[P
             continue
         start = time.perf_counter()
         scenario = load_scenario(name)
-        result = run_scenario(scenario, out / "runs" / name, progress=True, figures=False)
+        result = run_scenario(scenario, out / "runs" / name, progress=True, figures=False,
+                              interrupts=interrupts)
         a, traj = result.assembly, result.trajectories
         label = f"{scenario.description} ({scenario.source})"
         steady = a.steady_state is not None
@@ -188,29 +223,39 @@ def _scenario_figures(out: Path, table, only: list[str], chapter: int) -> list[P
 
 
 def _mixed(out: Path, quick: bool) -> list[Path]:
-    from ..plots._style import save
+    from ..jobs.studies.mixed import run_mixed_study
     from ..plots.mixed import mixed_study_figure
-    from ..studies.mixed import run_mixed_study
 
     study = run_mixed_study(quick=quick, progress=True)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "mixed_study.md").write_text(study.table() + "\n", encoding="utf-8")
+    from ..results.folder import atomic_write_text
+
+    atomic_write_text(out / "mixed_study.md", study.table() + "\n")
     return [save(mixed_study_figure(study), out / "mixed_study.png"), out / "mixed_study.md"]
 
 
 def run(args: argparse.Namespace) -> int:
     from .._validation import check_choice
+    from ..errors import ParameterError
 
     which = check_choice("set", args.set, _SETS)
     if args.only and which not in ("ch4", "ch5"):
-        from ..errors import ParameterError
         raise ParameterError("--only", args.only, "only with ch4 or ch5")
+    if args.quick and which != "mixed":
+        raise ParameterError("--quick", True, f"only with the mixed set ({which!r} has no quick "
+                             "version: its figures take seconds to minutes as they are)")
+    from ..results.folder import ResultsFolder
+
+    folder = ResultsFolder(args.out, overwrite=args.overwrite, owned=FIGURE_FILES)
+    args.results = folder.path
+    interrupts = getattr(args, "signals", None)
     written = {
         "ch2": _ch2, "ch3": _ch3, "robust": _robust,
-        "ch4": lambda out: _scenario_figures(out, CH4, args.only, 4),
-        "ch5": lambda out: _scenario_figures(out, CH5, args.only, 5),
+        "ch4": lambda out: _scenario_figures(out, CH4, args.only, 4, interrupts),
+        "ch5": lambda out: _scenario_figures(out, CH5, args.only, 5, interrupts),
         "mixed": lambda out: _mixed(out, args.quick),
-    }[which](args.out)
+    }[which](folder.path)
     for path in written:
+        folder.add(Path(path).relative_to(folder.path))
         print(f"wrote {path}")
+    folder.finish(command="figures", set=which)
     return 0

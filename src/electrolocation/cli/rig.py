@@ -5,8 +5,9 @@ in the scenario's world (on a simulated clock unless ``--real-time``); ``rig run
 RIG.toml --out DIR`` runs it on the configured devices. ``rig calibrate`` records the nominal
 (obstacle-free) readings; ``rig check`` talks to every device without moving anything.
 
-Exit status: 0 done, 1 a trial collided, 2 bad input, 3 a hardware fault (the rig halted the
-stage and cut the motors first), 130 interrupted (Ctrl-C; made safe the same way).
+Exit status: 0 done, 1 a trial collided or did not converge, 2 bad input (also ``--out``), 3 a
+hardware fault (the rig held the stage and cut the motors first), 130 interrupted by SIGINT
+(Ctrl-C), 143 terminated by SIGTERM (both made safe the same way).
 """
 
 from __future__ import annotations
@@ -31,6 +32,13 @@ def _source(parser: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``rig`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The command line's sub-commands.
+    """
     parser = subparsers.add_parser(
         "rig", help="run, calibrate or check the tank rig (real or simulated devices)",
         description=__doc__.split("\n\n")[1],
@@ -40,7 +48,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     run = commands.add_parser("run", help="run the operation sequence and write a results folder")
     _source(run)
-    run.add_argument("--out", type=Path, required=True, help="results folder")
+    run.add_argument("--out", type=str, required=True,
+                     help="results folder (new or empty unless --overwrite)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace an earlier rig run's results in --out (its files only)")
     run.add_argument("--real-time", action="store_true",
                      help="pace simulated devices in real time (default: simulated clock)")
     run.add_argument("--trial", dest="trials", type=int, action="append", default=None,
@@ -56,7 +67,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     calibrate = commands.add_parser("calibrate",
                                     help="record the nominal (obstacle-free) readings")
     _source(calibrate)
-    calibrate.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
+    calibrate.add_argument("--out", type=str, required=True,
+                           help="calibration JSON to write (new unless --overwrite)")
+    calibrate.add_argument("--overwrite", action="store_true",
+                           help="replace an existing calibration file")
     calibrate.add_argument("--readings", type=int, default=None,
                            help="acquisitions to average (default: [calibration] readings)")
     calibrate.set_defaults(handler=_calibrate)
@@ -89,7 +103,7 @@ def _fault_message(command: str, fault, out: Path | None) -> str:
               "(not acknowledged)"}.get(safe.motors, "motors state UNKNOWN")
     lines = [
         f"electrolocation rig {command}: "
-        f"{'INTERRUPTED' if fault.exit_status == 130 else 'FAULT'} ({fault.kind}) at "
+        f"{'INTERRUPTED' if fault.interrupted else 'FAULT'} ({fault.kind}) at "
         f"{fault.where}: {fault.cause if str(fault.cause) else fault.kind}",
         f"  what the rig did: stopped; stage {safe.stage} (feed hold); {motors}",
     ]
@@ -105,8 +119,11 @@ def _fault_message(command: str, fault, out: Path | None) -> str:
 def _run(args: argparse.Namespace) -> int:
     from ..hardware.faults import parse_fault
     from ..hardware.rig import RigFault
-    from ..hardware.session import run_session, timing_table
-    from ..runner import summary_table
+    from ..jobs.rig import run_session, timing_table
+    from ..jobs.rig.run import RIG_FILES, check_trials
+    from ..results.folder import ResultsFolder
+    from ..results.summary import summary_table
+    from ._exit import result_status
 
     config = _config(args)
     faults = [parse_fault(text) for text in args.inject]
@@ -115,12 +132,20 @@ def _run(args: argparse.Namespace) -> int:
 
         raise ConfigError("--inject", " ".join(args.inject),
                           "faults can only be injected into simulated devices")
+    check_trials(config, args.trials)
+    if args.calibration is not None:
+        from ..jobs.rig import load_calibration
+
+        load_calibration(args.calibration)  # readable before any work; matched to the rig later
+    folder = ResultsFolder(args.out, overwrite=args.overwrite, owned=RIG_FILES)
+    args.results = folder.path
     try:
-        session = run_session(config, args.out, real_time=args.real_time,
+        session = run_session(config, folder, real_time=args.real_time,
                               calibration=args.calibration, trials=args.trials, faults=faults,
-                              figures=not args.no_figures)
+                              figures=not args.no_figures,
+                              interrupts=getattr(args, "signals", None))
     except RigFault as fault:
-        print(_fault_message("run", fault, args.out), file=sys.stderr)
+        print(_fault_message("run", fault, folder.path), file=sys.stderr)
         return fault.exit_status
     summary = session.summary
     if not args.quiet:
@@ -131,12 +156,13 @@ def _run(args: argparse.Namespace) -> int:
         print()
         print(timing_table(summary["timing"]))
         print(f"results in {args.out}/ (summary.json, log.jsonl, state.json, trajectories.nc, "
-              "calibration.json, figures)")
-    return 0 if not summary["any_collided"] else 1
+              "calibration.json, figures, manifest.json)")
+    return int(result_status(summary))
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from ..hardware.session import record_calibration, save_calibration, set_up
+    from ..jobs.rig import record_calibration, save_calibration, set_up
+    from ..results.folder import prepare_output_file
 
     config = _config(args)
     readings = args.readings if args.readings is not None else config.calibration.readings
@@ -144,22 +170,23 @@ def _calibrate(args: argparse.Namespace) -> int:
         from ..errors import ParameterError
 
         raise ParameterError("--readings", readings, "must be at least 1")
+    out = prepare_output_file(args.out, overwrite=args.overwrite)
     setup = set_up(config, stream="calibration noise", world=False)
     try:
         calibration = record_calibration(setup, readings)
     finally:
         setup.close()
-    save_calibration(args.out, calibration)
+    save_calibration(out, calibration)
     nominal = calibration.nominal
     print(f"nominal calibration: {calibration.readings} readings of {calibration.channels} "
           f"channels; RMS {1e3 * nominal.min():.3f}–{1e3 * nominal.max():.3f} mV, spread "
           f"≤ {1e6 * calibration.spread.max():.1f} µV")
-    print(f"written to {args.out}")
+    print(f"written to {out}")
     return 0
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ..hardware.session import check_rig
+    from ..jobs.rig import check_rig
 
     rows = check_rig(_config(args))
     for row in rows:

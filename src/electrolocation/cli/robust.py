@@ -22,7 +22,23 @@ _DEFAULTS = {"designed": (None, 40.0), "thesis": (0.01, 60.0)}
 
 
 def parse_widths(text: str) -> np.ndarray:
-    """Parse ``MIN:MAX:N`` (m, m, count) into ``N`` evenly spaced half-widths (m), ``(N,)``."""
+    """Parse ``MIN:MAX:N`` (m, m, count) into ``N`` evenly spaced half-widths (m), ``(N,)``.
+
+    Parameters
+    ----------
+    text : str
+        The ``--widths`` value, ``MIN:MAX:N`` (m, m, integer count).
+
+    Returns
+    -------
+    ndarray, shape ``(N,)``
+        The half-widths from ``MIN`` to ``MAX`` inclusive, m.
+
+    Raises
+    ------
+    ParameterError
+        When the text is malformed, ``MIN ≥ MAX`` or ``N < 1``.
+    """
     from ..errors import ParameterError
 
     parts = text.split(":")
@@ -41,6 +57,13 @@ def parse_widths(text: str) -> np.ndarray:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``robust`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The command line's sub-commands.
+    """
     parser = subparsers.add_parser(
         "robust",
         help="robustness of the tunnel controller to the tunnel width (§3.3.2)",
@@ -69,7 +92,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _setup(args: argparse.Namespace):
     from ..assembly import build_controller
     from ..control.feedback import Gains
-    from ..control.robust import THESIS_GAINS, THESIS_SPEED, DesignedC, ThesisC
+    from ..jobs.robust import THESIS_GAINS, THESIS_SPEED, DesignedC, ThesisC
     from ..navigate.reference import LineReference
     from ..scenario import load_scenario
     from ..sensor import RingSensor
@@ -89,7 +112,8 @@ def _setup(args: argparse.Namespace):
     }
     if args.thesis_c:
         return ThesisC(), THESIS_SPEED, Gains(*THESIS_GAINS), settings
-    gains = build_controller(scenario, LineReference()).gains
+    gains = build_controller(scenario.controller, speed=scenario.vehicle.speed,
+                             reference=LineReference(), scenario_name=scenario.name).gains
     return world, scenario.vehicle.speed, gains, settings
 
 
@@ -107,8 +131,8 @@ def _renamed(error):
 def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from ..control.robust import analyse_robustness
     from ..errors import ParameterError
+    from ..jobs.robust import analyse_robustness
     from ._common import print_json
 
     widths = parse_widths(args.widths)

@@ -9,6 +9,13 @@ __all__ = ["register"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``run`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The command line's sub-commands.
+    """
     parser = subparsers.add_parser(
         "run",
         help="simulate a scenario and write its results folder",
@@ -20,8 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("scenario", nargs="?", default="tunnel",
                         help="built-in scenario name or TOML file (default: tunnel)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="results folder (default: results/<scenario>)")
+    parser.add_argument("--out", type=str, default=None,
+                        help="results folder (default: results/<scenario>); must be new or "
+                        "empty unless --overwrite")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier run's results in --out (only the files "
+                        "'run' writes; anything else there is refused)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="SECTION.KEY=VALUE", help="override a scenario value (TOML)")
     parser.add_argument("--strict", action="store_true",
@@ -33,8 +44,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..runner import run_scenario, summary_table
+    from ..jobs.scenario_run import RUN_FILES, run_scenario
+    from ..results.folder import ResultsFolder
+    from ..results.summary import summary_table
     from ..scenario import builtin_scenarios, load_scenario
+    from ._exit import result_status
 
     if args.list:
         for name in builtin_scenarios():
@@ -44,9 +58,13 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides) + (["controller.strict=true"] if args.strict else [])
     scenario = load_scenario(args.scenario, overrides)
     out = args.out if args.out is not None else Path("results") / scenario.name
-    result = run_scenario(scenario, out, progress=not args.quiet, figures=not args.no_figures)
+    folder = ResultsFolder(out, overwrite=args.overwrite, owned=RUN_FILES)
+    args.results = folder.path
+    result = run_scenario(scenario, folder, progress=not args.quiet, figures=not args.no_figures,
+                          interrupts=getattr(args, "signals", None))
     if not args.quiet:
         print(f"{scenario.name}: {scenario.description}")
         print(summary_table(result.summary))
-        print(f"results in {out}/ (summary.json, trajectories.nc, scenario.toml, figures)")
-    return 0 if not result.summary["any_collided"] else 1
+        print(f"results in {out}/ (summary.json, trajectories.nc, scenario.toml, figures, "
+              "manifest.json)")
+    return int(result_status(result.summary))

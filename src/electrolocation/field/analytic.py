@@ -20,7 +20,13 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from .._validation import as_finite_array, check_choice, check_int_at_least, check_positive
+from .._validation import (
+    as_finite_array,
+    check_choice,
+    check_int_at_least,
+    check_nonnegative,
+    check_positive,
+)
 from ..errors import GeometryError, ParameterError
 from ..geometry import Pose, as_pose
 from ..materials import PRESETS, Material
@@ -120,7 +126,20 @@ class Wall:
         _volts_per_unit(self.medium)
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
-        """Electric image in volts, shape ``(..., m)``."""
+        """Electric image in volts, shape ``(..., m)``.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            Electric image at the ``m`` receptors, V.
+        """
         pose, receptors, charges = _flatten(sensor, poses)
         _report_outside(pose, np.any(receptors[..., 1] <= 0.0, axis=-1), "the wall at y = 0")
         return self._sum(sensor, charges, receptors).reshape(*pose.shape, sensor.receptors)
@@ -131,6 +150,20 @@ class Wall:
         """Potential (V) of the image charges at in-plane ``points`` of shape ``(..., P, 2)``.
 
         Unlike :meth:`image`, the points may lie anywhere (on the wall, too).
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+        points : array_like, shape ``(..., P, 2)``
+            In-plane evaluation points (m), broadcast against the pose batch.
+
+        Returns
+        -------
+        ndarray, shape ``(..., P)``
+            Potential of the image charges at the points, V.
         """
         pose, _, charges = _flatten(sensor, poses)
         where = _points(pose, points)
@@ -146,13 +179,37 @@ class Wall:
         return _volts_per_unit(self.medium) * image
 
     def clearance(self, poses: Pose | object, radius: float) -> np.ndarray:
-        """Gap in metres between a disc of ``radius`` and the wall, shape ``(...)``."""
+        """Gap in metres between a disc of ``radius`` and the wall, shape ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses.
+        radius : float
+            Disc radius in metres (finite, ≥ 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            Negative where the disc overlaps the wall.
+        """
+        radius = check_nonnegative("radius", radius)
         return as_pose(poses).y - radius
 
 
 @dataclass(frozen=True)
 class TunnelEvaluation:
-    """A tunnel image together with how its series was summed."""
+    """A tunnel image together with how its series was summed.
+
+    Parameters
+    ----------
+    image : ndarray, shape ``(..., m)``
+        Image in volts (``(..., P)`` when evaluated at given points).
+    terms : ndarray of int, shape ``(...)``
+        Number of direct image orders per side used for each pose.
+    error_estimate : ndarray, shape ``(...)``
+        Estimated relative truncation error (max-norm) per pose.
+    """
 
     #: Image in volts, shape ``(..., m)``.
     image: np.ndarray
@@ -184,6 +241,9 @@ class Tunnel:
         Relative truncation tolerance of the image series.
     medium : Material
         The water (only its conductivity enters).
+    max_terms : int, default 200
+        Most direct image orders per side; the sum stops there even when ``rtol`` is not met
+        (see :attr:`TunnelEvaluation.error_estimate`).
     """
 
     half_width: float = 0.15
@@ -239,12 +299,19 @@ class Tunnel:
         Parameters
         ----------
         sensor : RingSensor
+            The sensor (electrode layout and currents).
         poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
         terms : int, optional
             Use exactly this many direct image orders per side instead of the tolerance.
         points : array_like, shape ``(..., P, 2)``, optional
             Evaluate the image potential at these in-plane points (anywhere, walls included)
             instead of at the receptors; the receptors must still lie inside the tunnel.
+
+        Returns
+        -------
+        TunnelEvaluation
+            The image (V), the orders used and the estimated truncation error.
         """
         pose, receptors, charges = _flatten(sensor, poses)
         _report_outside(
@@ -273,17 +340,62 @@ class Tunnel:
         )
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
-        """Electric image in volts, shape ``(..., m)``."""
+        """Electric image in volts, shape ``(..., m)``.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            Electric image at the ``m`` receptors, V.
+        """
         return self.evaluate(sensor, poses).image
 
     def image_potential(
         self, sensor: RingSensor, poses: Pose | object, points: object
     ) -> np.ndarray:
-        """Potential (V) of the image charges at in-plane ``points`` of shape ``(..., P, 2)``."""
+        """Potential (V) of the image charges at in-plane ``points`` of shape ``(..., P, 2)``.
+
+        The points may lie anywhere inside the tunnel, walls included; the receptors must lie
+        inside it.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+        points : array_like, shape ``(..., P, 2)``
+            In-plane evaluation points (m), broadcast against the pose batch.
+
+        Returns
+        -------
+        ndarray, shape ``(..., P)``
+            Potential of the image charges at the points, V.
+        """
         return self.evaluate(sensor, poses, points=points).image
 
     def clearance(self, poses: Pose | object, radius: float) -> np.ndarray:
-        """Gap in metres between a disc of ``radius`` and the nearer wall, shape ``(...)``."""
+        """Gap in metres between a disc of ``radius`` and the nearer wall, shape ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses.
+        radius : float
+            Disc radius in metres (finite, ≥ 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            Negative where the disc overlaps a wall.
+        """
+        radius = check_nonnegative("radius", radius)
         return self.half_width - np.abs(as_pose(poses).y) - radius
 
 
@@ -309,7 +421,9 @@ class Arena:
     radius : float
         Arena radius ``a`` in metres.
     boundary : {"conductor", "insulator"}
+        Grounded conducting sphere or insulating one.
     medium : Material
+        The water (only its conductivity enters).
     """
 
     radius: float = 0.5
@@ -322,7 +436,20 @@ class Arena:
         _volts_per_unit(self.medium)
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
-        """Electric image in volts, shape ``(..., m)``."""
+        """Electric image in volts, shape ``(..., m)``.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            Electric image at the ``m`` receptors, V.
+        """
         pose, receptors, charges = _flatten(sensor, poses)
         a = self.radius
         _report_outside(
@@ -339,6 +466,20 @@ class Arena:
 
         The points may lie on the sphere (but not outside it, where the Neumann form has no
         meaning).
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout and currents).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+        points : array_like, shape ``(..., P, 2)``
+            In-plane evaluation points (m), broadcast against the pose batch.
+
+        Returns
+        -------
+        ndarray, shape ``(..., P)``
+            Potential of the image charges at the points, V.
         """
         pose, _, charges = _flatten(sensor, poses)
         where = _points(pose, points)
@@ -359,7 +500,21 @@ class Arena:
         return _volts_per_unit(self.medium) * (kernel @ sensor.electrode_currents)
 
     def clearance(self, poses: Pose | object, radius: float) -> np.ndarray:
-        """Gap in metres between a disc of ``radius`` and the arena wall, shape ``(...)``."""
+        """Gap in metres between a disc of ``radius`` and the arena wall, shape ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses.
+        radius : float
+            Disc radius in metres (finite, ≥ 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            Negative where the disc overlaps the wall.
+        """
+        radius = check_nonnegative("radius", radius)
         pose = as_pose(poses)
         return self.radius - np.hypot(pose.x, pose.y) - radius
 
@@ -369,6 +524,18 @@ MODELS = {"wall": Wall, "tunnel": Tunnel, "arena": Arena}
 
 
 def make_model(name: str, **parameters: object) -> Wall | Tunnel | Arena:
-    """Construct an analytic model by name (``"wall"``, ``"tunnel"`` or ``"arena"``)."""
+    """Construct an analytic model by name (``"wall"``, ``"tunnel"`` or ``"arena"``).
+
+    Parameters
+    ----------
+    name : {"wall", "tunnel", "arena"}
+        The model's name (a key of :data:`MODELS`).
+    **parameters
+        Keyword arguments of the model's class (e.g. ``half_width`` for a tunnel).
+
+    Returns
+    -------
+    Wall, Tunnel or Arena
+    """
     check_choice("model", name, MODELS)
     return MODELS[name](**parameters)  # type: ignore[arg-type]

@@ -21,13 +21,38 @@ class FieldModel(Protocol):
     """
 
     def image(self, sensor: RingSensor, poses: Pose | np.ndarray) -> np.ndarray:
-        """Electric image, shape ``(..., m)`` for poses of batch shape ``(...)``, in volts."""
+        """Electric image, shape ``(..., m)`` for poses of batch shape ``(...)``, in volts.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (its ``m`` receptors and electrodes).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            Image, V.
+        """
         ...
 
     def clearance(self, poses: Pose | np.ndarray, radius: float) -> np.ndarray:
         """Distance in metres from a disc of ``radius`` at each pose to the nearest boundary.
 
         Negative where the disc overlaps a boundary. Shape ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Poses (m, m, rad).
+        radius : float
+            Disc radius, m.
+
+        Returns
+        -------
+        ndarray, shape ``(...)``
+            Clearance, m.
         """
         ...
 
@@ -40,7 +65,9 @@ def free_space_potential(
     Parameters
     ----------
     sensor : RingSensor
+        The sensor (electrode positions and currents).
     poses : Pose or array_like, batch shape ``(...)``
+        Sensor poses (m, m, rad).
     points : array_like, shape ``(..., P, 2)`` or ``(..., P, 3)``
         Evaluation points in metres (in-plane, or 3D with the sensor in ``z = 0``).
     conductivity : float

@@ -36,11 +36,23 @@ class Clock(Protocol):
         ...
 
     def sleep(self, seconds: float) -> None:
-        """Wait ``seconds`` (≥ 0)."""
+        """Wait ``seconds`` (≥ 0).
+
+        Parameters
+        ----------
+        seconds : float
+            Time to wait, s (≥ 0).
+        """
         ...
 
     def account(self, seconds: float) -> None:
-        """Record that ``seconds`` of real work were just done."""
+        """Record that ``seconds`` of real work were just done.
+
+        Parameters
+        ----------
+        seconds : float
+            Duration of the work just done, s (≥ 0).
+        """
         ...
 
 
@@ -53,14 +65,29 @@ class RealClock:
         self._origin = time.monotonic()
 
     def now(self) -> float:
+        """Seconds since the clock was made."""
         return time.monotonic() - self._origin
 
     def sleep(self, seconds: float) -> None:
+        """Sleep for ``seconds``.
+
+        Parameters
+        ----------
+        seconds : float
+            Time to sleep, s (≥ 0).
+        """
         seconds = check_nonnegative("seconds", seconds)
         if seconds:
             time.sleep(seconds)
 
     def account(self, seconds: float) -> None:
+        """Check ``seconds`` and otherwise ignore it: that time has already passed.
+
+        Parameters
+        ----------
+        seconds : float
+            Duration of the work just done, s (≥ 0).
+        """
         check_nonnegative("seconds", seconds)
 
     def __repr__(self) -> str:
@@ -90,15 +117,30 @@ class SimulatedClock:
         self._lock = threading.Lock()
 
     def now(self) -> float:
+        """The virtual time, s."""
         with self._lock:
             return self._now
 
     def sleep(self, seconds: float) -> None:
+        """Advance the virtual time by ``seconds`` without waiting.
+
+        Parameters
+        ----------
+        seconds : float
+            Time to advance, s (≥ 0).
+        """
         seconds = check_nonnegative("seconds", seconds)
         with self._lock:
             self._now += seconds
 
     def account(self, seconds: float) -> None:
+        """Advance the virtual time by the ``processing`` charge (or by ``seconds`` if None).
+
+        Parameters
+        ----------
+        seconds : float
+            Measured duration of the work just done, s; used only when ``processing`` is None.
+        """
         self.sleep(seconds if self._processing is None else self._processing)
 
     def __repr__(self) -> str:

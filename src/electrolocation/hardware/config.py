@@ -99,6 +99,7 @@ class DaqSection(_Section):
     samples: int = Field(781, ge=8, description="per channel per reading")
     convert_rate: float | None = Field(250_000.0, gt=0, description="multiplexer, Hz")
     timeout: float = Field(1.0, gt=0, description="driver wait beyond the acquisition, s")
+    resolution_bits: int = Field(16, ge=2, description="ADC resolution")
 
 
 class SignalSection(_Section):
@@ -109,15 +110,19 @@ class SignalSection(_Section):
     max_residual: float = Field(0.005, gt=0, description="residual RMS / sine RMS")
     frequency_tolerance: float = Field(1.0, gt=0, description="Hz")
     compensate: bool = True
-    on_flag: Literal["record", "fault"] = Field("record", description="on a quality flag")
+    on_flag: Literal["hold", "record", "fault"] = Field(
+        "hold", description="on a quality flag: hold the last command (the flagged reading "
+        "never drives the controller), record it and act on it, or stop with a fault")
 
 
 class StageSection(_Section):
     driver: Literal["grbl", "linuxcnc", "simulated"] = "simulated"
     port: str = Field("/dev/ttyACM0", description="pyserial URL or device path")
     baudrate: int = Field(115200, gt=0)
-    yaw_axis: str = Field("A", min_length=1, max_length=1)
-    axes: str = Field("XYZA", min_length=3, description="axis order in status reports")
+    yaw_axis: str = Field("auto", pattern=r"^(auto|[A-Za-z])$",
+                          description='yaw axis letter; "auto": A if present, else Z')
+    axes: str = Field("auto", pattern=r"^(auto|[A-Za-z]{3,})$",
+                      description='axis order in status reports; "auto": from the first')
     home_on_start: bool = False
     travel_feed: float = Field(0.05, gt=0, description="feed to each trial's start, m/s")
     position_tolerance: float = Field(2.5e-4, gt=0, description="m")
@@ -164,6 +169,8 @@ class SimulationSection(_Section):
     hum: float = Field(5e-4, ge=0, description="V")
     mains_frequency: float = Field(60.0, gt=0, description="Hz")
     emi: float = Field(0.1, ge=0, description="V")
+    emi_rate: float = Field(2000.0, gt=0, description="stepper pulses per second")
+    emi_ringing: float = Field(3000.0, gt=0, description="ringing of each pulse, Hz")
     latency: float = Field(0.005, ge=0, description="s per acquisition")
 
 
@@ -223,7 +230,24 @@ class RigConfig(_Section):
 
 
 def parse_rig_config(data: dict, source: str = "<rig config>") -> RigConfig:
-    """Validate a rig configuration given as a dictionary (the parsed TOML)."""
+    """Validate a rig configuration given as a dictionary (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML (sections as nested dictionaries).
+    source : str, default "<rig config>"
+        Where it came from, for error messages.
+
+    Returns
+    -------
+    RigConfig
+
+    Raises
+    ------
+    ConfigError
+        When a section or value is invalid (with the key's path and suggestions).
+    """
     try:
         return RigConfig.model_validate(data)
     except ValidationError as error:
@@ -236,6 +260,24 @@ def load_rig_config(path: str | Path | None, overrides: list[str] | None = None,
 
     A relative ``scenario`` path or ``calibration.file`` in the file is resolved against the
     file's folder. ``scenario`` (the CLI's ``--simulated``) replaces the file's scenario.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        The rig's TOML file; None for the defaults (all devices simulated).
+    overrides : list of str, optional
+        ``section.key=value`` overrides (TOML values), applied after the file (``--rig-set``).
+    scenario : str, optional
+        A scenario name or path that replaces the file's ``scenario``.
+
+    Returns
+    -------
+    RigConfig
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, not TOML, or invalid.
     """
     data: dict = {}
     source = "<default rig>"
@@ -265,5 +307,16 @@ def load_rig_config(path: str | Path | None, overrides: list[str] | None = None,
 
 
 def dump_rig_config(config: RigConfig) -> str:
-    """The resolved configuration as TOML (defaults filled in; loadable again)."""
+    """The resolved configuration as TOML (defaults filled in; loadable again).
+
+    Parameters
+    ----------
+    config : RigConfig
+        The configuration (unset optional values are left out).
+
+    Returns
+    -------
+    str
+        TOML text.
+    """
     return tomli_w.dumps(config.model_dump(mode="json", exclude_none=True))

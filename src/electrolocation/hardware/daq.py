@@ -27,6 +27,7 @@ from ..errors import DaqError, DaqTimeoutError, DriverMissingError, ParameterErr
 from ..field.base import FieldModel
 from ..sensor import RingSensor
 from .clock import Clock
+from .config import DaqSection, SignalSection, SimulationSection
 from .faults import Fault, FaultSchedule
 
 __all__ = [
@@ -40,6 +41,12 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
+
+def _default(section: type, name: str) -> object:
+    """The default of ``section.name``: the rig configuration is the one place it is written."""
+    return section.model_fields[name].default
+
+
 _INSTALL = "pip install 'electrolocation[hardware]' (or: pip install nidaqmx)"
 _TIMEOUT_CODE = -200284  # DAQmx: some or all of the requested samples are not yet available
 
@@ -51,6 +58,7 @@ class AcquisitionSettings:
     Parameters
     ----------
     channels : int, default 16
+        Number of channels (one per receptor).
     sample_rate : float, default 15625
         Samples per second per channel, Hz (250 kS/s aggregate over 16 channels).
     samples : int, default 781
@@ -63,15 +71,16 @@ class AcquisitionSettings:
     timeout : float, default 1
         Seconds the driver waits for the samples beyond the acquisition time.
     resolution_bits : int, default 16
+        ADC resolution, bits (one step is ``2 · input_range / 2**resolution_bits`` V).
     """
 
     channels: int = 16
-    sample_rate: float = 15625.0
-    samples: int = 781
-    input_range: float = 5.0
-    convert_rate: float | None = 250_000.0
-    timeout: float = 1.0
-    resolution_bits: int = 16
+    sample_rate: float = _default(DaqSection, "sample_rate")
+    samples: int = _default(DaqSection, "samples")
+    input_range: float = _default(DaqSection, "range")
+    convert_rate: float | None = _default(DaqSection, "convert_rate")
+    timeout: float = _default(DaqSection, "timeout")
+    resolution_bits: int = _default(DaqSection, "resolution_bits")
 
     def __post_init__(self) -> None:
         check_int_at_least("channels", self.channels, 1)
@@ -127,7 +136,24 @@ class Daq(Protocol):
 
 
 def expand_channels(spec: str) -> list[str]:
-    """Physical channel names of a DAQmx list (``"Dev1/ai0:15"``, ``"Dev1/ai0, Dev1/ai3"``)."""
+    """Physical channel names of a DAQmx list (``"Dev1/ai0:15"``, ``"Dev1/ai0, Dev1/ai3"``).
+
+    Parameters
+    ----------
+    spec : str
+        Comma-separated channels; ``PREFIXa:b`` is the range ``a … b`` inclusive (descending
+        when ``b < a``).
+
+    Returns
+    -------
+    list of str
+        The channel names in order (``["Dev1/ai0", …, "Dev1/ai15"]``).
+
+    Raises
+    ------
+    ParameterError
+        When the list names no channel.
+    """
     names: list[str] = []
     for part in (p.strip() for p in spec.split(",")):
         if not part:
@@ -254,12 +280,21 @@ class NidaqDaq:
         return data
 
     def describe(self) -> dict:
+        """What the device is (for logs and calibration metadata).
+
+        Returns
+        -------
+        dict
+            Driver, channel list, sample rate (Hz), samples, input range (V) and convert
+            rate (Hz).
+        """
         return {"driver": "nidaqmx", "channels": self.channels,
                 "sample_rate": self.settings.sample_rate, "samples": self.settings.samples,
                 "input_range": self.settings.input_range,
                 "convert_rate": self.settings.convert_rate}
 
     def close(self) -> None:
+        """Release the DAQmx task; a failure is logged, never raised."""
         logger.info("daq: closing task")
         try:
             self._task.close()
@@ -286,6 +321,7 @@ class WaveformModel:
     nominal_rms : float, default 0.625
         Obstacle-free receptor RMS, V ((I/m) × 10 kΩ for 1 mA over 16 receptors).
     drive_frequency : float, default 100
+        Frequency ``f_d`` of the sensor's source, Hz.
     frequency_error : float, default 0
         Offset of the actual source frequency from ``drive_frequency``, Hz.
     gain_tolerance : float, default 0.01
@@ -300,6 +336,7 @@ class WaveformModel:
     hum : float, default 5e-4
         Mains hum amplitude ``h`` (common to all channels), V.
     mains_frequency : float, default 60
+        Mains frequency ``f_h`` of the hum, Hz.
     emi : float, default 0.1
         Peak of the stepper-motor interference while the motors run, V.
     emi_rate : float, default 2000
@@ -310,19 +347,19 @@ class WaveformModel:
         Start-up time of a finite acquisition, s.
     """
 
-    nominal_rms: float = 0.625
-    drive_frequency: float = 100.0
-    frequency_error: float = 0.0
-    gain_tolerance: float = 0.01
-    offset_spread: float = 0.01
-    drift_rate: float = 1e-4
-    noise: float = 1e-4
-    hum: float = 5e-4
-    mains_frequency: float = 60.0
-    emi: float = 0.1
-    emi_rate: float = 2000.0
-    emi_ringing: float = 3000.0
-    latency: float = 0.005
+    nominal_rms: float = _default(SimulationSection, "nominal_rms")
+    drive_frequency: float = _default(SignalSection, "drive_frequency")
+    frequency_error: float = _default(SimulationSection, "frequency_error")
+    gain_tolerance: float = _default(SimulationSection, "gain_tolerance")
+    offset_spread: float = _default(SimulationSection, "offset_spread")
+    drift_rate: float = _default(SimulationSection, "drift_rate")
+    noise: float = _default(SimulationSection, "noise")
+    hum: float = _default(SimulationSection, "hum")
+    mains_frequency: float = _default(SimulationSection, "mains_frequency")
+    emi: float = _default(SimulationSection, "emi")
+    emi_rate: float = _default(SimulationSection, "emi_rate")
+    emi_ringing: float = _default(SimulationSection, "emi_ringing")
+    latency: float = _default(SimulationSection, "latency")
 
     def __post_init__(self) -> None:
         for name in ("nominal_rms", "drive_frequency", "mains_frequency", "emi_rate",
@@ -339,6 +376,7 @@ class SimulatedDaq:
     Parameters
     ----------
     sensor : RingSensor
+        The sensor (its receptor count must equal ``settings.channels``).
     model : FieldModel or None
         The world; None is obstacle-free water (for calibration).
     pose : callable returning array_like ``(3,)``
@@ -351,7 +389,9 @@ class SimulatedDaq:
     noise_rng : numpy.random.Generator
         Draws noise and interference at every acquisition.
     settings : AcquisitionSettings, optional
+        Acquisition settings (default: those of one channel per receptor).
     waveform : WaveformModel, optional
+        The signal chain (default ``WaveformModel()``).
     motors_on : callable returning bool, optional
         Whether the stepper motors are powered (adds their interference); default: never.
     faults : sequence of Fault, optional
@@ -454,6 +494,14 @@ class SimulatedDaq:
         return w.emi * coupling * ringing[None, :] / peak
 
     def describe(self) -> dict:
+        """What the device is (for logs and calibration metadata).
+
+        Returns
+        -------
+        dict
+            Driver, channels, sample rate (Hz), samples, input range (V), convert rate (Hz)
+            and the simulated world.
+        """
         return {"driver": "simulated", "channels": self.settings.channels,
                 "sample_rate": self.settings.sample_rate, "samples": self.settings.samples,
                 "input_range": self.settings.input_range,
@@ -462,4 +510,5 @@ class SimulatedDaq:
                 else type(self.model).__name__}
 
     def close(self) -> None:
+        """Release the device (and an acquisition held by an injected ``hang`` fault)."""
         self._release.set()

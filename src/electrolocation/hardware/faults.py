@@ -43,6 +43,7 @@ class Fault:
     Parameters
     ----------
     device : {"daq", "stage", "relay"}
+        The device that fails.
     kind : str
         One of :data:`FAULT_KINDS` for the device.
     at : int
@@ -64,7 +65,23 @@ class Fault:
 
 
 def parse_fault(text: str) -> Fault:
-    """Parse ``DEVICE:KIND@CALL`` (``@CALL`` optional, default 0)."""
+    """Parse ``DEVICE:KIND@CALL`` (``@CALL`` optional, default 0).
+
+    Parameters
+    ----------
+    text : str
+        The fault, e.g. ``"daq:timeout@3"``.
+
+    Returns
+    -------
+    Fault
+        The parsed fault.
+
+    Raises
+    ------
+    ParameterError
+        If the text is malformed or names an unknown device or kind.
+    """
     spec = text.strip()
     at = 0
     if "@" in spec:
@@ -84,7 +101,15 @@ def parse_fault(text: str) -> Fault:
 
 
 class FaultSchedule:
-    """Counts a device's calls and says which injected fault (if any) is due (thread-safe)."""
+    """Counts a device's calls and says which injected fault (if any) is due (thread-safe).
+
+    Parameters
+    ----------
+    device : str
+        The device whose calls are counted.
+    faults : iterable of Fault
+        Injected faults; those for other devices are ignored.
+    """
 
     def __init__(self, device: str, faults: Iterable[Fault] = ()) -> None:
         self.device = device

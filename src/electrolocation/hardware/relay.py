@@ -1,8 +1,8 @@
-"""The motor relay (§5.4): the stepper motors are switched off while the receptors are read.
+r"""The motor relay (§5.4): the stepper motors are switched off while the receptors are read.
 
 On the dissertation's rig an XBee radio link carried on/off instructions to an Arduino driving a
 relay in the motors' power supply. Any such board can serve if it speaks this one-line protocol
-(ASCII, one command per line, ``\\n`` terminated; replies end in ``\\r\\n`` or ``\\n``):
+(ASCII, one command per line, ``\n`` terminated; replies end in ``\r\n`` or ``\n``):
 
 =============  ==================  ===============================================
 host sends     relay answers       meaning
@@ -60,9 +60,17 @@ class Relay(Protocol):
         ...
 
     def describe(self) -> dict:
+        """The relay's driver and settings, for the run log.
+
+        Returns
+        -------
+        dict
+            JSON-serialisable description (``driver`` and its settings).
+        """
         ...
 
     def close(self) -> None:
+        """Release the link; the relay's fail-safe then cuts the motors."""
         ...
 
 
@@ -72,9 +80,16 @@ class SerialRelay:
     Parameters
     ----------
     port : str or serial-like
+        pyserial URL, device path, or an open serial-like object.
     baudrate : int, default 9600
+        Line speed, baud.
     timeout : float, default 1
         Seconds to wait for each acknowledgement.
+
+    Raises
+    ------
+    LinkLostError
+        If the board does not answer the ``PING`` sent on connect.
     """
 
     def __init__(self, port: Any, baudrate: int = 9600, *, timeout: float = 1.0) -> None:
@@ -111,21 +126,32 @@ class SerialRelay:
                 return reply
 
     def motors_on(self) -> None:
+        """Power the motors (``ON``); returns once acknowledged."""
         self._exchange("ON", "ACK ON")
 
     def motors_off(self) -> None:
+        """Cut the motors' power (``OFF``); returns once acknowledged."""
         self._exchange("OFF", "ACK OFF")
 
     def state(self) -> bool | None:
+        """Ask the relay what it is doing (``STATE?``).
+
+        Returns
+        -------
+        bool
+            True if the motors are powered, False if not.
+        """
         reply = self._exchange("STATE?")
         if reply not in ("STATE ON", "STATE OFF"):
             raise ProtocolError(f"the relay answered {reply!r} to 'STATE?'", device="relay")
         return reply == "STATE ON"
 
     def describe(self) -> dict:
+        """The driver and port, for the run log."""
         return {"driver": "serial", "port": self.port_name}
 
     def close(self) -> None:
+        """Close the serial link (the firmware then opens the relay)."""
         self._link.close()
 
 
@@ -135,6 +161,7 @@ class SimulatedRelay:
     Parameters
     ----------
     clock : Clock
+        The clock that switching time is spent on.
     latency : float, default 0.02
         Seconds per acknowledged command (radio round trip and relay contact time).
     faults : sequence of Fault
@@ -171,21 +198,37 @@ class SimulatedRelay:
         self.switchings += 1
 
     def motors_on(self) -> None:
+        """Power the motors after ``latency`` s, unless an injected fault intervenes."""
         self._command(True)
 
     def motors_off(self) -> None:
+        """Cut the motors' power after ``latency`` s, unless an injected fault intervenes."""
         self._command(False)
 
     def state(self) -> bool | None:
+        """Whether the simulated motors are powered.
+
+        Returns
+        -------
+        bool
+            True if powered, False if not.
+
+        Raises
+        ------
+        LinkLostError
+            Once a ``link-lost`` fault has been injected.
+        """
         if self.link_lost:
             raise LinkLostError("the relay link is lost (simulated)", device="relay",
                                 check=_CHECK)
         return self.powered
 
     def describe(self) -> dict:
+        """The driver and its latency, for the run log."""
         return {"driver": "simulated", "latency": self.latency}
 
     def close(self) -> None:
+        """Release any command held by an injected ``hang`` fault."""
         self._release.set()
 
 
@@ -193,16 +236,21 @@ class NoRelay:
     """For rigs without a relay: the motors stay powered (their interference is then read)."""
 
     def motors_on(self) -> None:
+        """Do nothing: the motors are always powered."""
         logger.debug("relay(none): motors stay on")
 
     def motors_off(self) -> None:
+        """Do nothing: the motors cannot be switched off."""
         logger.debug("relay(none): cannot switch the motors off")
 
     def state(self) -> bool | None:
+        """None: without a relay the state cannot be told."""
         return None
 
     def describe(self) -> dict:
+        """The driver (``none``), for the run log."""
         return {"driver": "none"}
 
     def close(self) -> None:
+        """Do nothing."""
         pass

@@ -81,7 +81,18 @@ class Watchdog:
         self._lock = threading.Lock()
 
     def hung(self, device: str) -> bool:
-        """Whether a call to ``device`` timed out and may still be stuck in its driver."""
+        """Whether a call to ``device`` timed out and may still be stuck in its driver.
+
+        Parameters
+        ----------
+        device : str
+            Device name.
+
+        Returns
+        -------
+        bool
+            True once a call to ``device`` has passed its wall-clock deadline.
+        """
         return device in self._hung
 
     def call(
@@ -103,10 +114,18 @@ class Watchdog:
         action : str
             What the call does, for the error message (``"acquire"``, ``"move"`` …).
         fn : callable
+            The call, made as ``fn(*args, **kwargs)`` on the device's worker thread.
+        *args, **kwargs
+            Passed to ``fn``.
         timeout : float
             Deadline in seconds, applied to wall-clock time and to the rig's clock.
         check : str
             What to check if the deadline passes (put into the error).
+
+        Returns
+        -------
+        object
+            What ``fn`` returned; exceptions it raised are re-raised here.
 
         Raises
         ------
@@ -149,6 +168,24 @@ class Watchdog:
 
         Used to make hardware safe after a fault: a stuck acquisition or move must not keep the
         feed hold or the motor cut-off from being sent.
+
+        Parameters
+        ----------
+        device : str
+            Device name, for the error message.
+        action : str
+            What the call does, for the error message.
+        fn : callable
+            The call, made as ``fn(*args, **kwargs)``.
+        *args, **kwargs
+            Passed to ``fn``.
+        timeout : float
+            Deadline, wall-clock seconds.
+
+        Returns
+        -------
+        object
+            What ``fn`` returned.
 
         Raises
         ------

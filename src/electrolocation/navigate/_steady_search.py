@@ -264,8 +264,10 @@ def _refine(evaluate: _Evaluator, st: _Station, a: float, b: float,
 
 
 def _scan(evaluate: _Evaluator, st: _Station, count: int) -> tuple[list[tuple], str]:
-    """Roots ``(y, θ, slopes (2,))`` found by scanning ``count`` lateral positions, sorted by y;
-    the reason when there are none."""
+    """Roots ``(y, θ, slopes (2,))`` found by scanning ``count`` lateral positions.
+
+    Returns the roots sorted by y, and the reason when there are none.
+    """
     span = f"[{st.lo:.4g}, {st.hi:.4g}] m"
     ys = np.linspace(st.lo, st.hi, count)
     theta, q, theta_slope, status = st.headings(evaluate, ys)

@@ -1,79 +1,31 @@
-"""The closed-loop engine: image → estimate → command → move, batched over trajectories.
+"""A simulated closed loop: one field model, one navigator, a batch of start poses.
 
-All trajectories advance together, one control period per step, with NumPy over the batch (no
-Python loop per trajectory). A trajectory stops when any part of the sensor disc touches a
-boundary (clearance ≤ 0), or when it crosses the finish line ``x = finish_x`` if one is given (the
-end of a corridor); its later samples are NaN.
+:class:`ClosedLoop` is a convenience that puts a :class:`~electrolocation.navigate.Navigator`
+in a :class:`~electrolocation.navigate.SimulatedWorld` and runs
+:func:`~electrolocation.navigate.drive` — the same loop the rig runs.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from .._validation import as_finite_array, check_positive, check_real
-from ..control.feedback import StaticFeedback
 from ..field.base import FieldModel
+from ..noise import SensorNoise
 from ..sensor import RingSensor
 from ..vehicle import Unicycle
-from ..wfi import Estimator
+from ..wfi import Estimator as WfiEstimator
+from .loop import drive
+from .navigator import Navigator
+from .protocols import Controller, Estimator
 from .reference import Reference
+from .trajectories import Trajectories
+from .world import SimulatedWorld
 
 __all__ = ["ClosedLoop", "Trajectories"]
-
-
-@dataclass(frozen=True)
-class Trajectories:
-    """Time series of a batch of closed-loop runs (``T`` samples, ``N`` trajectories).
-
-    Attributes
-    ----------
-    time : ndarray, shape ``(T,)``, s
-    poses : ndarray, shape ``(T, N, 3)`` (m, m, rad)
-    states : ndarray, shape ``(T, N, 2)`` — actual relative states against the reference
-    estimates : ndarray, shape ``(T, N, 2)`` — estimated relative states
-    commands : ndarray, shape ``(T, N)`` — applied (limited) turn rate, rad/s
-    clearance : ndarray, shape ``(T, N)`` — gap between the sensor disc and the boundary, m
-    images : ndarray, shape ``(T, N, m)`` or None — electric images, V
-    collided : ndarray of bool, shape ``(N,)``
-    finished : ndarray of bool, shape ``(N,)`` — crossed the finish line (all False without one)
-    """
-
-    time: np.ndarray
-    poses: np.ndarray
-    states: np.ndarray
-    estimates: np.ndarray
-    commands: np.ndarray
-    clearance: np.ndarray
-    images: np.ndarray | None
-    collided: np.ndarray
-    finished: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        if self.finished is None:
-            object.__setattr__(self, "finished", np.zeros_like(self.collided, dtype=bool))
-
-    @property
-    def count(self) -> int:
-        """Number of trajectories ``N``."""
-        return self.poses.shape[1]
-
-    def select(self, index: int | slice | np.ndarray) -> Trajectories:
-        """A subset of the trajectories (same time base)."""
-        index = np.atleast_1d(np.arange(self.count)[index])
-        return Trajectories(
-            time=self.time,
-            poses=self.poses[:, index],
-            states=self.states[:, index],
-            estimates=self.estimates[:, index],
-            commands=self.commands[:, index],
-            clearance=self.clearance[:, index],
-            images=None if self.images is None else self.images[:, index],
-            collided=self.collided[index],
-            finished=self.finished[index],
-        )
 
 
 @dataclass(frozen=True)
@@ -85,25 +37,33 @@ class ClosedLoop:
     model : FieldModel
         Supplies images and clearances.
     sensor : RingSensor
-    estimator : Estimator
-    controller : StaticFeedback
+        The vehicle's sensor.
+    estimator : Estimator or electrolocation.wfi.Estimator
+        The navigator's estimator (a plain WFI estimator is wrapped).
+    controller : Controller
+        E.g. :class:`~electrolocation.control.StaticFeedback`.
     vehicle : Unicycle
+        Speed and turn-rate limit.
     reference : Reference
         The desired steady state, for the actual relative states and the metrics.
     control_period : float
         Seconds between samples (the control rate is its inverse).
     finish_x : float, optional
         A trajectory ends (``finished``) at the first sample with ``x ≥ finish_x`` (m).
+    noise : SensorNoise, optional
+        Sensor noise applied to every reading (``[sensor.noise]``); seeded by its own seed, so
+        a run repeats exactly.
     """
 
     model: FieldModel
     sensor: RingSensor
-    estimator: Estimator
-    controller: StaticFeedback
+    estimator: Estimator | WfiEstimator
+    controller: Controller
     vehicle: Unicycle
     reference: Reference
     control_period: float = 0.05
     finish_x: float | None = None
+    noise: SensorNoise | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -112,82 +72,45 @@ class ClosedLoop:
         if self.finish_x is not None:
             object.__setattr__(self, "finish_x", check_real("finish_x", self.finish_x))
 
+    @property
+    def navigator(self) -> Navigator:
+        """A navigator of this loop's estimator, controller and vehicle."""
+        return Navigator(self.estimator, self.controller, self.vehicle)
+
     def simulate(
         self,
         initial_poses: np.ndarray,
         duration: float,
         *,
         record_images: bool = True,
-        progress: bool = False,
-        description: str = "simulating",
+        progress: Callable[[int], None] | None = None,
     ) -> Trajectories:
         """Run all trajectories for ``duration`` seconds.
 
         Parameters
         ----------
         initial_poses : array_like, shape ``(N, 3)``
+            Start poses (m, m, rad).
         duration : float
             Simulated time in s; ``round(duration / control_period)`` steps.
         record_images : bool
             Keep the images (``T × N × m`` floats); turn off for very large batches.
-        progress : bool
-            Show a progress bar (it appears only if the run lasts more than 2 s).
+        progress : callable, optional
+            Called with the number of samples completed, e.g. a tqdm bar's ``update``.
+
+        Returns
+        -------
+        Trajectories
         """
         start = as_finite_array("initial_poses", initial_poses, last_dim=3).reshape(-1, 3)
         duration = check_positive("duration", duration)
         steps = max(1, round(duration / self.control_period))
-        n, m = start.shape[0], self.sensor.receptors
-        samples = steps + 1
-        poses = np.full((samples, n, 3), np.nan)
-        estimates = np.full((samples, n, 2), np.nan)
-        commands = np.full((samples, n), np.nan)
-        clearance = np.full((samples, n), np.nan)
-        images = np.full((samples, n, m), np.nan) if record_images else None
-        integral = np.zeros(n)
-        current = start.copy()
-        active = np.ones(n, dtype=bool)
-        collided = np.zeros(n, dtype=bool)
-        finished = np.zeros(n, dtype=bool)
-        with tqdm(total=samples, desc=description, disable=not progress, delay=2.0,
-                  unit="step", leave=False) as bar:
-            for k in range(samples):
-                poses[k, active] = current[active]
-                gap = self.model.clearance(current[active], self.sensor.radius)
-                clearance[k, active] = gap
-                hit = np.flatnonzero(active)[gap <= 0.0]
-                collided[hit] = True
-                active[hit] = False
-                if self.finish_x is not None:
-                    done = np.flatnonzero(active & (current[:, 0] >= self.finish_x))
-                    finished[done] = True
-                    active[done] = False
-                if not active.any():
-                    bar.update(samples - k)
-                    break
-                image = self.model.image(self.sensor, current[active])
-                estimate = self.estimator(image)
-                command = self.vehicle.limit(
-                    self.controller.command(estimate, integral[active])
-                )
-                integral[active] += estimate[:, 0] * self.control_period
-                if images is not None:
-                    images[k, active] = image
-                estimates[k, active] = estimate
-                commands[k, active] = command
-                if k < steps:
-                    current[active] = self.vehicle.step(
-                        current[active], command, self.control_period
-                    )
-                bar.update(1)
-        time = self.control_period * np.arange(samples)
-        return Trajectories(
-            time=time,
-            poses=poses,
-            states=self.reference.states(poses),
-            estimates=estimates,
-            commands=commands,
-            clearance=clearance,
-            images=images,
-            collided=collided,
-            finished=finished,
-        )
+        source = (None if self.noise is None
+                  else self.noise.source(start.shape[0], self.sensor.receptors,
+                                         self.control_period))
+        world = SimulatedWorld(self.model, self.sensor, self.vehicle, start, noise=source)
+        recording = drive(self.navigator, world, steps=steps, dt=self.control_period,
+                          finish_x=self.finish_x, record_images=record_images,
+                          on_sample=progress)
+        time = self.control_period * np.arange(steps + 1)
+        return recording.trajectories(time, self.reference.states(recording.poses))

@@ -54,7 +54,7 @@ __all__ = [
 class SteadyStateBranch:
     """One connected family of steady states over the stations of a :class:`SteadyState`.
 
-    Attributes
+    Parameters
     ----------
     label : str
         ``"A"``, ``"B"``, … in order of decreasing length (A is the longest).
@@ -83,7 +83,7 @@ class SteadyStateBranch:
 class SteadyState:
     """Result of :func:`steady_state_trajectory`.
 
-    Attributes
+    Parameters
     ----------
     stations : ndarray, shape ``(K,)``
         The stations ``x`` in m, increasing.
@@ -101,7 +101,23 @@ class SteadyState:
     evaluations: int = 0
 
     def branch(self, label: str) -> SteadyStateBranch:
-        """The branch called ``label``."""
+        """The branch called ``label``.
+
+        Parameters
+        ----------
+        label : str
+            The branch's label.
+
+        Returns
+        -------
+        SteadyStateBranch
+            The branch.
+
+        Raises
+        ------
+        ParameterError
+            If no branch has that label.
+        """
         for branch in self.branches:
             if branch.label == label:
                 return branch
@@ -310,8 +326,11 @@ def steady_state_from_model(model: object, sensor: object, estimator: Callable,
 
 
 def _segments(steady: SteadyState) -> tuple[np.ndarray, ...]:
-    """Polyline segments of all branches: start (S, 2), vector (S, 2), unit direction (S, 2),
-    heading at the start (S,), heading change (S,), whether start/end are branch ends (S,)."""
+    """Polyline segments of all branches.
+
+    Returns start (S, 2), vector (S, 2), unit direction (S, 2), heading at the start (S,),
+    heading change (S,), whether start/end are branch ends (S,).
+    """
     starts, vectors, theta0, dtheta, open_start, open_end = [], [], [], [], [], []
     x = steady.stations
     for branch in steady.branches:
@@ -384,6 +403,17 @@ class SteadyStateReference(Reference):
         """Relative states ``(y, θ)`` (m, rad) of poses ``(..., 3)``, shape ``(..., 2)``.
 
         Poses with a NaN component give NaN states.
+
+        Parameters
+        ----------
+        poses : array_like, shape ``(..., 3)``
+            Inertial poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., 2)``
+            Offset to the left of the nearest segment (m) and heading relative to the
+            interpolated steady-state heading (rad).
         """
         try:
             poses = np.asarray(poses, dtype=float)

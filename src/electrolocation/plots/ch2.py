@@ -36,15 +36,26 @@ def image_variation(
     Parameters
     ----------
     model : FieldModel
+        The environment.
     sensor : RingSensor
+        The sensor.
     lateral : sequence of float
         Lateral positions ``y`` (m) of panel A, at heading ``lateral_heading`` (rad).
+    lateral_heading : float
+        Heading of the poses of panel A, rad.
     angular : sequence of float
         Headings θ (rad) of panel B, at lateral position ``angular_offset`` (m).
+    angular_offset : float
+        Lateral position of the poses of panel B, m.
     title : str
         Figure title.
     offset_label : str
         How to name the lateral coordinate in legends.
+
+    Returns
+    -------
+    Figure
+        The figure.
     """
     gamma = np.degrees(_closed(sensor.gamma))
     gamma[-1] = 360.0

@@ -16,6 +16,19 @@ def extraction_figure(design: Design, title: str) -> Figure:
 
     Each approximation is scaled to the least-squares fit of the designed function, so the
     shapes can be compared; the legend gives the correlation coefficient.
+
+    Parameters
+    ----------
+    design : Design
+        The WFI design; ``sin γ`` / ``sin 4γ`` are compared when it is on absolute-valued
+        images (``rectify``), else ``sin γ`` / ``sin 2γ``.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    Figure
+        Two panels, the y- and θ-extraction functions.
     """
     gamma = design.basis.gamma
     fine = np.linspace(0.0, 2.0 * np.pi, 361)

@@ -1,4 +1,4 @@
-"""Figure of the mixed-materials study (:mod:`electrolocation.studies.mixed`).
+"""Figure of the mixed-materials study (:mod:`electrolocation.jobs.studies.mixed`).
 
 Conductors are grey and insulators brown, as in the dissertation's figures; a conductor–
 insulator pair is drawn in purple.
@@ -7,6 +7,7 @@ insulator pair is drawn in purple.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -14,7 +15,6 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 from ..errors import ParameterError
-from ..studies.mixed import MixedStudy, OffsetSweep, PairStudy
 from ._style import CONDUCTOR_COLOUR, INSULATOR_COLOUR, new_figure
 
 __all__ = ["MIXED_COLOUR", "mixed_study_figure"]
@@ -34,7 +34,7 @@ def _pair_colour(pair: tuple[str, str]) -> str:
 
 
 def _contrast_positions(contrasts: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """x positions on a log axis: 0 and ∞ placed one decade beyond the finite contrasts."""
+    """The x positions on a log axis: 0 and ∞ placed one decade beyond the finite contrasts."""
     finite = contrasts[np.isfinite(contrasts) & (contrasts > 0)]
     low = finite.min() / 10 if finite.size else 1e-1
     high = finite.max() * 10 if finite.size else 1e1
@@ -42,7 +42,7 @@ def _contrast_positions(contrasts: np.ndarray) -> tuple[np.ndarray, float, float
     return positions, low, high
 
 
-def _draw_offsets(ax: Axes, sweeps: tuple[OffsetSweep, ...]) -> None:
+def _draw_offsets(ax: Axes, sweeps: tuple[Any, ...]) -> None:
     low = high = None
     for sweep, (colour, marker) in zip(sweeps, _GEOMETRY_STYLES, strict=False):
         x, low, high = _contrast_positions(sweep.contrasts)
@@ -76,7 +76,7 @@ def _draw_offsets(ax: Axes, sweeps: tuple[OffsetSweep, ...]) -> None:
     ax.grid(alpha=0.3)
 
 
-def _draw_estimates(ax: Axes, sweep: OffsetSweep) -> None:
+def _draw_estimates(ax: Axes, sweep: Any) -> None:
     g = sweep.geometry
     y = sweep.lateral / g.half_width
     chosen = [i for i, c in enumerate(sweep.contrasts)
@@ -102,7 +102,7 @@ def _draw_estimates(ax: Axes, sweep: OffsetSweep) -> None:
     ax.grid(alpha=0.3)
 
 
-def _draw_pair_layout(ax: Axes, pairs: tuple[PairStudy, ...]) -> None:
+def _draw_pair_layout(ax: Axes, pairs: tuple[Any, ...]) -> None:
     study = pairs[0]
     gap = study.gaps[0]
     centre = study.radius + gap / 2
@@ -129,7 +129,7 @@ def _draw_pair_layout(ax: Axes, pairs: tuple[PairStudy, ...]) -> None:
                  fontsize=10)
 
 
-def _draw_pass(ax: Axes, study: PairStudy, quantity: str, title: str) -> None:
+def _draw_pass(ax: Axes, study: Any, quantity: str, title: str) -> None:
     g = 0
     receptor = study.pair_images.shape[-1] // 4  # γ = 90°: facing the pair
     mixed = next((k for k, p in enumerate(study.pairs) if p[0] != p[1]), 0)
@@ -163,7 +163,7 @@ def _draw_pass(ax: Axes, study: PairStudy, quantity: str, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
-def _draw_superposition(ax: Axes, pairs: tuple[PairStudy, ...]) -> None:
+def _draw_superposition(ax: Axes, pairs: tuple[Any, ...]) -> None:
     styles = ("-", "--", "-.", ":")
     for study, style in zip(pairs, styles, strict=False):
         for k, pair in enumerate(study.pairs):
@@ -179,11 +179,31 @@ def _draw_superposition(ax: Axes, pairs: tuple[PairStudy, ...]) -> None:
     ax.grid(alpha=0.3, which="both")
 
 
-def mixed_study_figure(study: MixedStudy) -> Figure:
-    """Six panels: offset against contrast, ŷ(y) curves, the pair layout, the image and ŷ along
-    a pass by the closest pair, and the superposition error against the gap."""
-    if not isinstance(study, MixedStudy):
-        raise ParameterError("study", study, "must be a MixedStudy (run_mixed_study())")
+def mixed_study_figure(study: Any) -> Figure:
+    """Six panels of the mixed-materials study.
+
+    Offset against contrast, ŷ(y) curves, the pair layout, the image along a pass at the
+    nearest lateral distance and ŷ along a pass at the farthest (both at the smallest gap), and
+    the superposition error against the gap.
+
+    Parameters
+    ----------
+    study : MixedStudy
+        The study (:func:`~electrolocation.jobs.studies.mixed.run_mixed_study`).
+
+    Returns
+    -------
+    Figure
+        The figure.
+
+    Raises
+    ------
+    ParameterError
+        If ``study`` is not a mixed study.
+    """
+    if not all(hasattr(study, name) for name in ("offsets", "pairs")):
+        raise ParameterError("study", type(study).__name__,
+                             "must be a MixedStudy (run_mixed_study())")
     figure = new_figure(16.0, 9.0)
     axes = figure.subplots(2, 3)
     _draw_offsets(axes[0, 0], study.offsets)

@@ -9,9 +9,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Annulus
 
 from ..field.analytic import Arena, Tunnel, Wall
-from ..navigate.engine import Trajectories
 from ..navigate.reference import CircleReference, LineReference, Reference
 from ..navigate.steady import SteadyStateReference
+from ..navigate.trajectories import Trajectories
 from ._style import CONDUCTOR_COLOUR, INSULATOR_COLOUR, new_figure
 from .scene import draw_scene
 
@@ -71,6 +71,20 @@ def draw_environment(ax: Axes, model: object, reference: Reference | None, x_ran
     Analytic walls are drawn as bands; a boundary-element model's scene is drawn obstacle by
     obstacle (:func:`~electrolocation.plots.scene.draw_scene`), cropped to ``x_range`` ×
     ``y_range`` plus a margin when ``y_range`` is given.
+
+    Parameters
+    ----------
+    ax : Axes
+        Where to draw.
+    model : FieldModel
+        The environment: an analytic :class:`Tunnel`, :class:`Wall` or :class:`Arena`, or a
+        boundary-element model of a scene (other models draw no boundaries).
+    reference : Reference or None
+        The steady state to draw (line, circle or steady-state branches); None for none.
+    x_range : (float, float)
+        x extent of the walls (and of the crop), m.
+    y_range : (float, float), optional
+        y extent of the crop of a scene, m; default: the whole scene.
     """
     x0, x1 = x_range
     if _is_scene_model(model):
@@ -107,7 +121,19 @@ def _extent(trajectories: Trajectories) -> tuple[tuple[float, float], tuple[floa
 
 
 def draw_trajectories(ax: Axes, trajectories: Trajectories, highlight: int = 0) -> None:
-    """Trajectories with an arrowhead at each initial pose; ``highlight`` drawn solid."""
+    """Trajectories with an arrowhead at each initial pose; ``highlight`` drawn solid.
+
+    A red cross marks the end of a trajectory that collided.
+
+    Parameters
+    ----------
+    ax : Axes
+        Where to draw.
+    trajectories : Trajectories
+        The runs.
+    highlight : int, default 0
+        Index of the run drawn solid (the others dashed); ``-1`` draws all dashed.
+    """
     colours = _colours(trajectories.count)
     for i in range(trajectories.count):
         path = trajectories.poses[:, i]
@@ -126,7 +152,24 @@ def draw_trajectories(ax: Axes, trajectories: Trajectories, highlight: int = 0) 
 
 def trajectory_figure(trajectories: Trajectories, model: object, reference: Reference,
                       title: str = "") -> Figure:
-    """The environment with all trajectories."""
+    """The environment with all trajectories.
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        The runs.
+    model : FieldModel
+        The environment drawn behind the paths.
+    reference : Reference
+        The desired steady state.
+    title : str, default ""
+        Axes title; default a legend of the markers.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     figure = new_figure(10.0, 4.5 if isinstance(model, (Tunnel, Wall)) else 7.0)
     ax = figure.subplots()
     draw_environment(ax, model, reference, *_extent(trajectories))
@@ -156,7 +199,18 @@ def _state_axes(ax_y: Axes, ax_t: Axes, trajectories: Trajectories, indices) -> 
 
 
 def states_figure(trajectories: Trajectories) -> Figure:
-    """Actual (solid) and estimated (dashed) relative states of every trajectory."""
+    """Actual (solid) and estimated (dashed) relative states of every trajectory.
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        The runs.
+
+    Returns
+    -------
+    Figure
+        Two panels: lateral offset (cm) and heading (deg) against time.
+    """
     figure = new_figure(11.0, 4.0)
     ax_y, ax_t = figure.subplots(1, 2)
     _state_axes(ax_y, ax_t, trajectories, range(trajectories.count))
@@ -165,7 +219,18 @@ def states_figure(trajectories: Trajectories) -> Figure:
 
 
 def command_figure(trajectories: Trajectories) -> Figure:
-    """Turn-rate commands of every trajectory."""
+    """Turn-rate commands of every trajectory.
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        The runs.
+
+    Returns
+    -------
+    Figure
+        The commands (deg/s) against time.
+    """
     figure = new_figure(8.0, 3.5)
     ax = figure.subplots()
     colours = _colours(trajectories.count)
@@ -202,6 +267,28 @@ def composite_figure(trajectories: Trajectories, model: object, reference: Refer
     for the highlighted (solid) run: the angular rate (``rates``), the lateral and angular
     offsets — actual solid, estimated dashed; only the estimates where the reference has no
     steady state — and the inertial velocity components (``velocities``).
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        The runs.
+    model : FieldModel
+        The environment drawn behind the paths.
+    reference : Reference
+        The desired steady state.
+    highlight : int, default 0
+        Index of the run traced in the lower panels.
+    rates : bool, default False
+        Add a panel of the highlighted run's turn rate.
+    velocities : bool, default False
+        Add a panel of the highlighted run's inertial velocity components.
+    title : str, default ""
+        Figure title (none if empty).
+
+    Returns
+    -------
+    Figure
+        The figure.
     """
     extras = int(rates) + int(velocities)
     columns = 2 + extras
@@ -237,7 +324,24 @@ def composite_figure(trajectories: Trajectories, model: object, reference: Refer
 
 def steady_state_figure(model: object, reference: SteadyStateReference,
                         title: str = "") -> Figure:
-    """The scene with the branches of the steady-state trajectory (Figures 4.6, 4.8, 4.10)."""
+    """The scene with the branches of the steady-state trajectory (Figures 4.6, 4.8, 4.10).
+
+    Stations without a steady state are marked in red along the bottom.
+
+    Parameters
+    ----------
+    model : FieldModel
+        The environment.
+    reference : SteadyStateReference
+        The steady state (its branches and missing stations are drawn).
+    title : str, default ""
+        Axes title; default the number of branches.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     steady = reference.steady
     figure = new_figure(11.0, 5.0)
     ax = figure.subplots()
@@ -255,8 +359,27 @@ def steady_state_figure(model: object, reference: SteadyStateReference,
 
 def initial_conditions_figure(trajectories: Trajectories, model: object,
                               reference: Reference, title: str = "") -> Figure:
-    """Trajectories from lateral offsets (θ₀ = 0) and angular offsets (y₀ = 0) side by side
-    (Figures 5.7, 5.9, 5.11, 5.13, 5.15, 5.17, 5.19, 5.21)."""
+    """Trajectories from lateral offsets (θ₀ = 0) and angular offsets (y₀ = 0) side by side.
+
+    As Figures 5.7, 5.9, 5.11, 5.13, 5.15, 5.17, 5.19 and 5.21. Runs are grouped by their
+    initial inertial heading: exactly 0 in panel A, anything else in panel B.
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        The runs.
+    model : FieldModel
+        The environment drawn behind the paths.
+    reference : Reference
+        The desired steady state.
+    title : str, default ""
+        Figure title (none if empty).
+
+    Returns
+    -------
+    Figure
+        The figure (an empty group's panel is hidden).
+    """
     start = trajectories.poses[0]
     groups = (("(A) initial lateral offset varied", np.flatnonzero(start[:, 2] == 0.0)),
               ("(B) initial angular offset varied", np.flatnonzero(start[:, 2] != 0.0)))
@@ -273,3 +396,39 @@ def initial_conditions_figure(trajectories: Trajectories, model: object,
     if title:
         figure.suptitle(title)
     return figure
+
+
+def navigation_figures(trajectories: Trajectories, model: object, reference: Reference, *,
+                       title: str = "", composite_title: str = "", rates: bool = False,
+                       velocities: bool = False) -> dict[str, Figure]:
+    """The standard figure set of a results folder, by file name.
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        A simulated or rig run.
+    model : FieldModel
+        The environment drawn behind the paths.
+    reference : Reference
+        The desired steady state.
+    title : str
+        Title of ``trajectories.png``.
+    composite_title : str
+        Title of ``composite.png``.
+    rates : bool
+        Composite: plot turn rates (circle following).
+    velocities : bool
+        Composite: plot inertial velocities (scenes).
+
+    Returns
+    -------
+    dict of str to Figure
+        ``trajectories.png``, ``states.png``, ``command.png``, ``composite.png``.
+    """
+    return {
+        "trajectories.png": trajectory_figure(trajectories, model, reference, title=title),
+        "states.png": states_figure(trajectories),
+        "command.png": command_figure(trajectories),
+        "composite.png": composite_figure(trajectories, model, reference, rates=rates,
+                                          velocities=velocities, title=composite_title),
+    }

@@ -12,7 +12,23 @@ __all__ = ["reading_figure", "timing_figure"]
 
 
 def reading_figure(example: dict, chain: SignalChain, channel: int = 0) -> Figure:
-    """Raw and filtered samples of one channel with the fitted sine (Figures 5.3 and 5.4)."""
+    """Raw and filtered samples of one channel with the fitted sine (Figures 5.3 and 5.4).
+
+    Parameters
+    ----------
+    example : dict
+        A reading as kept in :attr:`RigResult.example`: ``samples`` ``(m, N)`` (V),
+        ``sample_rate`` (Hz), optional ``time_offsets`` ``(m,)`` (s) and the ``reading``.
+    chain : SignalChain
+        The chain that processed it (cut-off, compensation, skipped transient).
+    channel : int, default 0
+        Receptor channel to show.
+
+    Returns
+    -------
+    Figure
+        The figure, time in ms.
+    """
     samples = np.asarray(example["samples"])[channel]
     fs = example["sample_rate"]
     offsets = example.get("time_offsets")
@@ -34,7 +50,7 @@ def reading_figure(example: dict, chain: SignalChain, channel: int = 0) -> Figur
     ) + fit.offset[channel]
     ax.plot(1e3 * t, shown, lw=1.2, color="C3", ls="--",
             label=f"sine fit (RMS {1e3 * fit.rms[channel]:.2f} mV)")
-    ax.axvline(1e3 * chain._skip / fs, color="0.4", lw=0.8, ls=":", label="fit starts")
+    ax.axvline(1e3 * chain.skipped / fs, color="0.4", lw=0.8, ls=":", label="fit starts")
     ax.set_xlabel("time (ms)")
     ax.set_ylabel(f"receptor {channel} (V)")
     ax.grid(alpha=0.3)
@@ -44,7 +60,19 @@ def reading_figure(example: dict, chain: SignalChain, channel: int = 0) -> Figur
 
 
 def timing_figure(per_iteration: list[dict]) -> Figure:
-    """Milliseconds per phase for every iteration, stacked (from ``RigResult.per_iteration``)."""
+    """Milliseconds per phase for every iteration, stacked (from ``RigResult.per_iteration``).
+
+    Parameters
+    ----------
+    per_iteration : list of dict
+        Seconds per phase (``stop``, ``acquire``, ``process``, ``start``, ``move``) of each
+        iteration; a missing phase counts as 0.
+
+    Returns
+    -------
+    Figure
+        The stacked bars.
+    """
     phases = ("stop", "acquire", "process", "start", "move")
     figure = new_figure(10.0, 4.0)
     ax = figure.subplots()

@@ -1,28 +1,37 @@
-"""Figures of the robustness study (§3.3.2): μ against frequency (Figure 3.3), the power-law
-fits of C(a), and the simulated convergence, settling time and clearance against width."""
+"""Figures of the robustness study (§3.3.2).
+
+μ against frequency (Figure 3.3), the power-law fits of C(a), and the simulated convergence,
+settling time and clearance against width.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..control.robust.analysis import RobustnessReport
-from ..control.robust.margins import ComplexMargin
 from ..errors import ParameterError
 from ._style import new_figure
 
 __all__ = ["fits_figure", "mu_figure", "width_figure"]
 
 
-def mu_figure(curves: Sequence[tuple[str, ComplexMargin]], title: str = "") -> Figure:
+def mu_figure(curves: Sequence[tuple[str, Any]], title: str = "") -> Figure:
     """μ upper bound against frequency for one or more loops, peaks marked (Figure 3.3).
 
     Parameters
     ----------
     curves : sequence of (label, ComplexMargin)
+        The loops to draw, each with its legend label.
     title : str
+        Axes title; default a description of the perturbations.
+
+    Returns
+    -------
+    Figure
+        The figure.
     """
     figure = new_figure(8.0, 4.5)
     ax = figure.subplots()
@@ -42,8 +51,19 @@ def mu_figure(curves: Sequence[tuple[str, ComplexMargin]], title: str = "") -> F
     return figure
 
 
-def fits_figure(report: RobustnessReport) -> Figure:
-    """|C_e(a)| of each fitted element with its power law; points given zero weight crossed."""
+def fits_figure(report: Any) -> Figure:
+    """|C_e(a)| of each fitted element with its power law; points given zero weight crossed.
+
+    Parameters
+    ----------
+    report : RobustnessReport
+        The analysis (its ``fits``); y-elements on the left, θ-elements on the right.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     figure = new_figure(10.0, 4.5)
     columns = {0: [], 1: []}
     for item in report.fits:
@@ -71,8 +91,24 @@ def fits_figure(report: RobustnessReport) -> Figure:
     return figure
 
 
-def width_figure(report: RobustnessReport) -> Figure:
-    """Simulated outcomes, worst settling time and clearance against Δa/a_m, margins marked."""
+def width_figure(report: Any) -> Figure:
+    """Simulated outcomes, worst settling time and clearance against Δa/a_m, margins marked.
+
+    Parameters
+    ----------
+    report : RobustnessReport
+        The analysis, run with simulations.
+
+    Returns
+    -------
+    Figure
+        Three panels.
+
+    Raises
+    ------
+    ParameterError
+        If the report has no simulations.
+    """
     sim = report.simulated
     if sim is None:
         raise ParameterError("report", "without simulations", "analyse with simulate=True")

@@ -37,7 +37,19 @@ def _shade(base: str, index: int) -> tuple[float, float, float]:
 
 
 def draw_scene(ax: Axes, scene: Scene, *, legend: bool = True) -> None:
-    """Draw the scene's obstacles on ``ax`` (metres, equal aspect)."""
+    """Draw the scene's obstacles on ``ax`` (metres, equal aspect).
+
+    Conductors are shaded grey, insulators brown, one shade per material.
+
+    Parameters
+    ----------
+    ax : Axes
+        Where to draw.
+    scene : Scene
+        The obstacles (the limits follow the scene's bounds).
+    legend : bool, default True
+        Add a legend of the materials.
+    """
     ax.set_facecolor(WATER_COLOUR)
     shades: dict[str, tuple] = {}
     counts = {"conductor": 0, "insulator": 0}
@@ -66,7 +78,16 @@ def draw_scene(ax: Axes, scene: Scene, *, legend: bool = True) -> None:
 
 
 def draw_panels(ax: Axes, panels) -> None:
-    """Overlay boundary panels (from :func:`electrolocation.field.bem.discretise`) with normals."""
+    """Overlay boundary panels (from :func:`electrolocation.field.bem.discretise`) with normals.
+
+    Parameters
+    ----------
+    ax : Axes
+        Where to draw.
+    panels : Panels
+        The panels (start, end, midpoints, normals, lengths); normals are drawn half a median
+        panel long.
+    """
     segments = np.stack([panels.start, panels.end], axis=1)
     for a, b in segments:
         ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", linewidth=0.5)
@@ -80,7 +101,26 @@ def scene_figure(
     scene: Scene, *, poses: np.ndarray | None = None, sensor_radius: float = 0.0375,
     title: str | None = None, width: float = 9.0,
 ) -> Figure:
-    """A figure of the scene, optionally with the sensor (disc and heading) at poses ``(n, 3)``."""
+    """A figure of the scene, optionally with the sensor (disc and heading) at poses ``(n, 3)``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene.
+    poses : array_like, shape ``(n, 3)``, optional
+        Sensor poses to draw (m, m, rad).
+    sensor_radius : float, default 0.0375
+        Radius of the drawn sensor disc, m.
+    title : str, optional
+        Axes title; default the scene's name, obstacle count, frequency and materials.
+    width : float, default 9
+        Figure width, inches (the height follows the scene's aspect).
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     xmin, ymin, xmax, ymax = scene.bounds if not scene.is_empty else (-0.5, -0.5, 0.5, 0.5)
     aspect = (ymax - ymin + 0.1) / max(xmax - xmin + 0.1, 1e-9)
     figure = new_figure(width, float(np.clip(width * aspect + 0.8, 2.5, 9.0)))

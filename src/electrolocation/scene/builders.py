@@ -56,8 +56,28 @@ def rectangle(
     x: Sequence[float], y: Sequence[float], material: Material, name: str = "",
     *, angle: float = 0.0, perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """An axis-aligned box ``x[0] ≤ x ≤ x[1]``, ``y[0] ≤ y ≤ y[1]``, turned by ``angle`` about
-    its centre (a board, a plate, a brick)."""
+    """A box ``x[0] ≤ x ≤ x[1]``, ``y[0] ≤ y ≤ y[1]``, turned by ``angle`` about its centre.
+
+    A board, a plate, a brick: axis-aligned when ``angle`` is 0.
+
+    Parameters
+    ----------
+    x, y : (float, float)
+        Extent ``[min, max]`` along x and y before turning, m (``max > min``).
+    material : Material
+        What the obstacle is made of.
+    name : str, default ""
+        Label for reports, plots and error messages.
+    angle : float, default 0.0
+        Counter-clockwise rotation about the box's centre, rad.
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+    """
     x0, x1 = _interval("x", x)
     y0, y1 = _interval("y", y)
     shape = Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
@@ -70,7 +90,26 @@ def wall(
     start: Sequence[float], end: Sequence[float], thickness: float, material: Material,
     name: str = "", *, perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """A straight wall of ``thickness`` centred on the segment from ``start`` to ``end``."""
+    """A straight wall of ``thickness`` centred on the segment from ``start`` to ``end``.
+
+    Parameters
+    ----------
+    start, end : (float, float)
+        Ends of the wall's centre line, m (distinct; the wall has square ends there).
+    thickness : float
+        Thickness across the centre line, m (> 0).
+    material : Material
+        What the obstacle is made of.
+    name : str, default ""
+        Label for reports, plots and error messages.
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+    """
     a = np.array(_point("start", start))
     b = np.array(_point("end", end))
     thickness = check_positive("thickness", thickness)
@@ -86,7 +125,27 @@ def circle(
     center: Sequence[float], radius: float, material: Material, name: str = "",
     *, perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """A circular cylinder."""
+    """A circular cylinder.
+
+    Parameters
+    ----------
+    center : (float, float)
+        Centre, m.
+    radius : float
+        Radius, m (> 0).
+    material : Material
+        What the obstacle is made of.
+    name : str, default ""
+        Label for reports, plots and error messages.
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+        With the exact circle as its ``outline`` (the solver panels the true curve).
+    """
     outline = Circle(_point("center", center), check_positive("radius", radius))
     shape = Polygon(outline.points(CIRCLE_SEGMENTS))
     return Obstacle(shape, material, name, outline, perfect_conductor)
@@ -96,7 +155,29 @@ def ellipse(
     center: Sequence[float], semi_axes: Sequence[float], material: Material, name: str = "",
     *, angle: float = 0.0, perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """An elliptic cylinder with semi-axes ``(a, b)``, the first turned by ``angle``."""
+    """An elliptic cylinder with semi-axes ``(a, b)``, the first turned by ``angle``.
+
+    Parameters
+    ----------
+    center : (float, float)
+        Centre, m.
+    semi_axes : (float, float)
+        Semi-axes ``(a, b)``, m (> 0).
+    material : Material
+        What the obstacle is made of.
+    name : str, default ""
+        Label for reports, plots and error messages.
+    angle : float, default 0.0
+        Angle of the ``a`` axis from +x, rad (counter-clockwise).
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+        With the exact ellipse as its ``outline`` (the solver panels the true curve).
+    """
     axes = as_finite_array("semi_axes", semi_axes)
     if axes.shape != (2,):
         raise GeometryError("semi_axes", semi_axes, "must be [a, b] in metres")
@@ -111,7 +192,26 @@ def polygon(
     points: Sequence[Sequence[float]], material: Material, name: str = "",
     *, holes: Sequence[Sequence[Sequence[float]]] = (), perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """A polygon from its vertices (``(n, 2)``, metres; either orientation), with optional holes."""
+    """A polygon from its vertices (``(n, 2)``, metres; either orientation), with optional holes.
+
+    Parameters
+    ----------
+    points : array_like, shape ``(n, 2)``
+        The shell's vertices, m (``n ≥ 3``; the ring need not be closed).
+    material : Material
+        What the obstacle is made of.
+    name : str, default ""
+        Label for reports, plots and error messages.
+    holes : sequence of array_like, shape ``(k, 2)``, optional
+        Rings of vertices (m) of holes in the shell; holes hold water.
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+    """
     shell = as_finite_array("points", points, last_dim=2)
     if shell.ndim != 2 or len(shell) < 3:
         raise GeometryError("points", points, "a polygon needs at least three vertices [x, y]")
@@ -123,7 +223,27 @@ def enclosure(
     x: Sequence[float], y: Sequence[float], thickness: float, material: Material,
     name: str = "tank wall", *, perfect_conductor: bool | None = None,
 ) -> Obstacle:
-    """A rectangular wall of ``thickness`` around the water region ``x × y`` (a tank)."""
+    """A rectangular wall of ``thickness`` around the water region ``x × y`` (a tank).
+
+    Parameters
+    ----------
+    x, y : (float, float)
+        Extent ``[min, max]`` of the water inside, m; the wall lies outside it.
+    thickness : float
+        Wall thickness, m (> 0).
+    material : Material
+        What the wall is made of.
+    name : str, default "tank wall"
+        Label for reports, plots and error messages.
+    perfect_conductor : bool, optional
+        Treat it as a perfect conductor (``True``), never (``False``), or by its contrast with
+        the water (``None``; see :class:`~electrolocation.scene.obstacle.Obstacle`).
+
+    Returns
+    -------
+    Obstacle
+        One obstacle with a hole (an enclosure).
+    """
     x0, x1 = _interval("x", x)
     y0, y1 = _interval("y", y)
     t = check_positive("thickness", thickness)
@@ -147,8 +267,33 @@ def plates_tunnel(
     water: Material = PRESETS["water"], frequency: float = DEFAULT_FREQUENCY,
     name: str = "plates-tunnel",
 ) -> Scene:
-    """A straight tunnel of two plates (Figure 4.1A): inner faces at ``y = ±half_width``,
-    ``x`` from ``−length/2`` to ``length/2``."""
+    """A straight tunnel of two plates (Figure 4.1A).
+
+    Inner faces at ``y = ±half_width``, ``x`` from ``−length/2`` to ``length/2``.
+
+    Parameters
+    ----------
+    half_width : float, default 0.15
+        Half-width ``a`` of the tunnel, m (the plates' inner faces at ``y = ±a``).
+    length : float, default 3.0
+        Length of the plates along x, m.
+    thickness : float, default 0.01
+        Thickness of the plates, m.
+    upper : Material, default aluminium
+        Material of the plate at ``y > 0``.
+    lower : Material, optional
+        Material of the plate at ``y < 0`` (default ``upper``).
+    water : Material, default water
+        The surrounding water.
+    frequency : float, default 100
+        Working frequency, Hz.
+    name : str, default "plates-tunnel"
+        The scene's name.
+
+    Returns
+    -------
+    Scene
+    """
     a = check_positive("half_width", half_width)
     half = check_positive("length", length) / 2
     t = check_positive("thickness", thickness)
@@ -165,7 +310,27 @@ def single_plate(
     water: Material = PRESETS["water"], frequency: float = DEFAULT_FREQUENCY,
     name: str = "single-plate",
 ) -> Scene:
-    """One plate with its face on ``y = 0`` (the analytic wall), the sensor at ``y > 0``."""
+    """One plate with its face on ``y = 0`` (the analytic wall), the sensor at ``y > 0``.
+
+    Parameters
+    ----------
+    length : float, default 3.0
+        Length of the plate along x (centred on ``x = 0``), m.
+    thickness : float, default 0.01
+        Thickness of the plate (below ``y = 0``), m.
+    material : Material, default aluminium
+        What the plate is made of.
+    water : Material, default water
+        The surrounding water.
+    frequency : float, default 100
+        Working frequency, Hz.
+    name : str, default "single-plate"
+        The scene's name.
+
+    Returns
+    -------
+    Scene
+    """
     half = check_positive("length", length) / 2
     t = check_positive("thickness", thickness)
     return Scene((rectangle((-half, half), (-t, 0.0), material, "plate"),), water, frequency, name)
@@ -185,6 +350,29 @@ def cluttered_corridor(
     can be passed on either side. At the default size and 1 cm panels the boundary-element
     model has about 1,000 panels. For ``"mixed"``, everything on the lower side is
     conducting and everything on the upper side insulating (§4.3.2.3).
+
+    Parameters
+    ----------
+    case : {"conducting", "insulating", "mixed"}, default "conducting"
+        Material case (§4.2.1; :data:`CASES`).
+    half_width : float, default 0.25
+        Half-width ``a`` of the corridor, m (the walls' inner faces at ``y = ±a``).
+    length : float, default 2.4
+        Length of the walls along x (centred on ``x = 0``), m.
+    thickness : float, default 0.01
+        Thickness of the walls, m.
+    conductor : Material, default aluminium
+        Material of the conducting obstacles.
+    insulator : Material, default wood
+        Material of the non-conducting obstacles.
+    water : Material, default water
+        The surrounding water.
+    frequency : float, default 100
+        Working frequency, Hz.
+
+    Returns
+    -------
+    Scene
     """
     a = check_positive("half_width", half_width)
     half = check_positive("length", length) / 2
@@ -212,8 +400,35 @@ def obstacle_field(
 
     Cylinders on a staggered grid (alternate columns shifted by half a spacing) so that every
     cylinder is about ``spacing`` from its neighbours; walls ``barricade_gap`` beyond the outer
-    rows, of the material of the cylinders next to them. For ``"mixed"``, rows with ``y < 0``
-    conduct and rows with ``y ≥ 0`` insulate.
+    rows, of the material of the cylinders next to them. For ``"mixed"``, cylinders with
+    ``y < 0`` conduct and those with ``y ≥ 0`` insulate.
+
+    Parameters
+    ----------
+    case : {"conducting", "insulating", "mixed"}, default "conducting"
+        Material case (§4.2.1; :data:`CASES`).
+    rows, columns : int, default 3 and 4
+        Size of the grid (≥ 1 each), centred on the origin.
+    spacing : float, default 0.3
+        Distance between neighbouring columns and rows, m.
+    radius : float, default 0.04
+        Radius of the cylinders, m (``2 · radius < spacing``).
+    barricade_gap : float, default 0.15
+        Gap between the outermost cylinders and each barricade wall, m.
+    thickness : float, default 0.01
+        Thickness of the barricade walls, m.
+    conductor : Material, default aluminium
+        Material of the conducting obstacles.
+    insulator : Material, default wood
+        Material of the non-conducting obstacles.
+    water : Material, default water
+        The surrounding water.
+    frequency : float, default 100
+        Working frequency, Hz.
+
+    Returns
+    -------
+    Scene
     """
     rows = check_int_at_least("rows", rows, 1)
     columns = check_int_at_least("columns", columns, 1)

@@ -1,7 +1,7 @@
 """Obstacles: z-invariant prisms given as shapely polygons, each with a material.
 
 An obstacle is an infinitely tall prism (the water column is tall compared with the sensing
-range, ``PHYSICS.md`` §3) whose cross-section is a valid shapely ``Polygon`` of positive area. A
+range, ``docs/physics.md``) whose cross-section is a valid shapely ``Polygon`` of positive area. A
 polygon with holes is an *enclosure*: a tank wall around water, the water lying in the holes.
 Circles and ellipses also keep their exact outline, so that the boundary-element solver can place
 its panel end points on the true curve and clearance queries need no polygon approximation.
@@ -30,13 +30,32 @@ CIRCLE_SEGMENTS = 256
 
 @dataclass(frozen=True)
 class Circle:
-    """Exact outline of a circular cylinder: centre ``(x, y)`` and radius, in metres."""
+    """Exact outline of a circular cylinder: centre ``(x, y)`` and radius, in metres.
+
+    Parameters
+    ----------
+    center : (float, float)
+        Centre ``(x, y)``, m.
+    radius : float
+        Radius, m.
+    """
 
     center: tuple[float, float]
     radius: float
 
     def points(self, count: int) -> np.ndarray:
-        """``count`` points on the circle, counter-clockwise from angle 0, shape ``(count, 2)``."""
+        """``count`` points on the circle, counter-clockwise from angle 0, shape ``(count, 2)``.
+
+        Parameters
+        ----------
+        count : int
+            Number of points, at equal angular steps.
+
+        Returns
+        -------
+        ndarray, shape ``(count, 2)``
+            The points, m.
+        """
         angle = 2.0 * np.pi * np.arange(count) / count
         return np.column_stack(
             [self.center[0] + self.radius * np.cos(angle),
@@ -59,6 +78,15 @@ class Ellipse:
 
     ``semi_axes = (a, b)`` in metres along the ellipse's own axes, the first axis turned by
     ``angle`` radians counter-clockwise from +x.
+
+    Parameters
+    ----------
+    center : (float, float)
+        Centre ``(x, y)``, m.
+    semi_axes : (float, float)
+        Semi-axes ``(a, b)``, m.
+    angle : float, default 0.0
+        Angle of the ``a`` axis from +x, rad (counter-clockwise).
     """
 
     center: tuple[float, float]
@@ -71,6 +99,16 @@ class Ellipse:
         The steps are in the parameter ``t`` of ``(a cos t, b sin t)``, so that the points are
         those of the elliptic-coordinate grid (``ν = t``) the exact series of
         :mod:`electrolocation.field.bem.exact` uses.
+
+        Parameters
+        ----------
+        count : int
+            Number of points, counter-clockwise from ``t = 0`` (the end of the ``a`` axis).
+
+        Returns
+        -------
+        ndarray, shape ``(count, 2)``
+            The points, m.
         """
         t = 2.0 * np.pi * np.arange(count) / count
         a, b = self.semi_axes
@@ -99,6 +137,18 @@ def check_polygon(parameter: str, geometry: object) -> Polygon:
     Exterior rings are made counter-clockwise and holes clockwise, so that the outward normal of
     every boundary segment (pointing from the material into the water) is the tangent turned by
     −90°.
+
+    Parameters
+    ----------
+    parameter : str
+        The name to report in errors (e.g. ``"obstacle 'wall'"``).
+    geometry : object
+        The cross-section to check, m.
+
+    Returns
+    -------
+    shapely.geometry.Polygon
+        The polygon, oriented.
 
     Raises
     ------

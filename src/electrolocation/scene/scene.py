@@ -92,11 +92,32 @@ class Scene:
         return self.water.admittivity(self.frequency)
 
     def contrast(self, obstacle: Obstacle) -> complex:
-        """Admittivity contrast ``κ = γ_obstacle / γ_water`` at the scene's frequency."""
+        """Admittivity contrast ``κ = γ_obstacle / γ_water`` at the scene's frequency.
+
+        Parameters
+        ----------
+        obstacle : Obstacle
+            An obstacle (usually one of :attr:`obstacles`); only its material enters.
+
+        Returns
+        -------
+        complex
+            κ, dimensionless.
+        """
         return obstacle.material.contrast(self.water, self.frequency)
 
     def is_conductive(self, obstacle: Obstacle) -> bool:
-        """Whether the obstacle conducts better than the water (``|κ| > 1``)."""
+        """Whether the obstacle conducts better than the water (``|κ| > 1``).
+
+        Parameters
+        ----------
+        obstacle : Obstacle
+            An obstacle (usually one of :attr:`obstacles`); only its material enters.
+
+        Returns
+        -------
+        bool
+        """
         return abs(self.contrast(obstacle)) > 1.0
 
     # -- geometry -------------------------------------------------------------------------
@@ -126,6 +147,7 @@ class Scene:
         Parameters
         ----------
         points : array_like, shape ``(..., 2)``
+            In-plane points ``(x, y)``, m.
 
         Returns
         -------
@@ -156,6 +178,7 @@ class Scene:
         Parameters
         ----------
         poses : Pose or array_like, shape ``(..., 3)``
+            Poses (m, m, rad); only the centre ``(x, y)`` enters.
         radius : float
             Disc radius in metres (≥ 0), e.g. the sensor's ring radius.
 
@@ -170,11 +193,38 @@ class Scene:
         return self.signed_distance(centre) - radius
 
     def collides(self, poses: Pose | object, radius: float) -> np.ndarray:
-        """Whether a disc of ``radius`` at each pose overlaps or touches an obstacle, ``(...)``."""
+        """Whether a disc of ``radius`` at each pose overlaps or touches an obstacle, ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Poses (m, m, rad); only the centre ``(x, y)`` enters.
+        radius : float
+            Disc radius in metres (≥ 0).
+
+        Returns
+        -------
+        ndarray of bool, shape ``(...)``
+            True where :meth:`clearance` is ≤ 0.
+        """
         return self.clearance(poses, radius) <= 0.0
 
     def nearest_obstacle(self, points: object) -> np.ndarray:
-        """Index of the nearest obstacle for each point, shape ``(...)`` (−1 if empty)."""
+        """Index of the nearest obstacle for each point, shape ``(...)`` (−1 if empty).
+
+        Distances are to each obstacle's boundary, so a point inside an obstacle, or in the
+        water of an enclosure, gets the obstacle whose boundary is nearest.
+
+        Parameters
+        ----------
+        points : array_like, shape ``(..., 2)``
+            In-plane points ``(x, y)``, m.
+
+        Returns
+        -------
+        ndarray of int, shape ``(...)``
+            Indices into :attr:`obstacles`.
+        """
         xy = as_finite_array("points", points, last_dim=2)
         if self.is_empty:
             return np.full(xy.shape[:-1], -1)

@@ -195,7 +195,7 @@ def k0(x):
 
 @numba.njit(cache=True, fastmath=_FAST, inline="always")
 def x_k1(x):
-    """x K₁(x) for x ≥ 0 (equal to 1 at 0)."""
+    """The product x K₁(x) for x ≥ 0 (equal to 1 at 0)."""
     if x <= _SWITCH:
         if x == 0.0:
             return 1.0

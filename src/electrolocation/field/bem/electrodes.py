@@ -2,7 +2,7 @@
 
 * ``"ring"`` — the Chapter-2 sensor: the source ``I`` at the centre, every receptor returning
   ``I/m`` (Eq. 2.1). Point electrodes in 3D (``2.5d`` mode). In a purely 2D (line-electrode)
-  model its image vanishes like ``(R/d)^m`` (``PHYSICS.md`` §2), so ``2d`` mode refuses it;
+  model its image vanishes like ``(R/d)^m`` (``docs/physics.md``), so ``2d`` mode refuses it;
 * ``"monopole"`` — the source ``I`` at the centre with its return far away (what a 2D
   finite-element model with a grounded outer boundary does); the receptors only measure;
 * ``"dipole"`` — ``+I`` at ``dipole_length/2`` ahead of the centre along the heading, ``−I`` as
@@ -28,14 +28,32 @@ ELECTRODE_MODELS = ("ring", "monopole", "dipole")
 _BLIND = (
     "the ring sensor is blind in a 2D (line-electrode) model: a central source with m equal "
     "returns on a ring has every multipole moment below order m equal to zero, so its image "
-    "falls off like (R/d)^m (PHYSICS.md §2); use dimension='2.5d' (3D point electrodes) or an "
+    "falls off like (R/d)^m (docs/physics.md); use dimension='2.5d' (3D point electrodes) or an "
     "electrode model with a net moment: electrodes='monopole' (source with remote return) or "
     "'dipole'"
 )
 
 
 def check_electrodes(electrodes: str, dimension: str) -> str:
-    """Validate the electrode model for the dimension; refuse the blind 2D ring."""
+    """Validate the electrode model for the dimension; refuse the blind 2D ring.
+
+    Parameters
+    ----------
+    electrodes : {"ring", "monopole", "dipole"}
+        The electrode model.
+    dimension : {"2.5d", "2d"}
+        The model's dimension (``"2d"`` refuses ``"ring"``).
+
+    Returns
+    -------
+    str
+        ``electrodes``, validated.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown model, or ``"ring"`` in ``"2d"``.
+    """
     check_choice("electrodes", electrodes, ELECTRODE_MODELS)
     if electrodes == "ring" and dimension == "2d":
         raise ParameterError("electrodes", electrodes, _BLIND)
@@ -50,8 +68,11 @@ def electrode_set(
     Parameters
     ----------
     sensor : RingSensor
+        The sensor (layout, current ``I`` and ring radius).
     poses : Pose, shape ``(P,)``
+        Sensor poses (m, m, rad), flat.
     electrodes : {"ring", "monopole", "dipole"}
+        The electrode model (see the module notes).
     dipole_length : float, optional
         Pole separation in metres for ``"dipole"`` (default: the ring radius).
 

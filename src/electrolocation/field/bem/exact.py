@@ -4,7 +4,7 @@ All return the perturbation potential (V) at ``points`` outside the inclusion fo
 or modal (``k > 0``) sources of strength ``currents`` in water of admittivity ``γ``, with the
 kernels of :mod:`.system`: ``G_k = K₀(k r)/2π``, ``G_0 = −ln r/2π``, divided by ``γ``.
 
-* :func:`disc_image` — a disc of contrast κ, ``k = 0`` (``PHYSICS.md`` §4): the image of a
+* :func:`disc_image` — a disc of contrast κ, ``k = 0`` (``docs/physics.md``): the image of a
   line source ``q`` at ``s`` is ``−β q`` at the inverse point ``c + (s − c) a²/|s − c|²`` plus
   ``+β q`` at the centre, ``β = (κ − 1)/(κ + 1)`` (``β = 1`` for a floating perfect conductor);
 * :func:`disc_modal` — a disc for ``−Δ + k²`` by separation of variables: with Graf's theorem the
@@ -37,7 +37,30 @@ def _beta(contrast: complex) -> complex:
 def disc_image(sources: np.ndarray, currents: np.ndarray, points: np.ndarray,
                center: tuple[float, float], radius: float, contrast: complex,
                water_admittivity: complex = 1.0) -> np.ndarray:
-    """Perturbation at points ``(M, 2)`` of line sources ``(J, 2)`` near a disc (``k = 0``)."""
+    """Perturbation at points ``(M, 2)`` of line sources ``(J, 2)`` near a disc (``k = 0``).
+
+    Parameters
+    ----------
+    sources : array_like, shape ``(J, 2)``
+        Source positions, m (outside the inclusion).
+    currents : array_like, shape ``(J,)``
+        Source strengths, A/m for line sources.
+    points : array_like, shape ``(M, 2)``
+        Evaluation points outside the inclusion, m.
+    center : (float, float)
+        Centre of the inclusion, m.
+    radius : float
+        Disc radius, m.
+    contrast : complex
+        Contrast κ = γ_disc / γ_water (``numpy.inf``: a floating perfect conductor).
+    water_admittivity : complex, default 1.0
+        Admittivity γ of the water, S/m.
+
+    Returns
+    -------
+    ndarray of complex, shape ``(M,)``
+        The perturbation potential, V (for currents in A/m).
+    """
     c = np.asarray(center, dtype=float)
     s = np.asarray(sources, dtype=float) - c
     x = np.asarray(points, dtype=float) - c
@@ -56,7 +79,34 @@ def disc_modal(sources: np.ndarray, currents: np.ndarray, points: np.ndarray,
                center: tuple[float, float], radius: float, contrast: complex,
                wavenumber: float, water_admittivity: complex = 1.0,
                order: int = 80) -> np.ndarray:
-    """Modal perturbation at points ``(M, 2)`` of sources ``(J, 2)`` near a disc (``k > 0``)."""
+    """Modal perturbation at points ``(M, 2)`` of sources ``(J, 2)`` near a disc (``k > 0``).
+
+    Parameters
+    ----------
+    sources : array_like, shape ``(J, 2)``
+        Source positions, m (outside the inclusion).
+    currents : array_like, shape ``(J,)``
+        Source strengths, A for point sources.
+    points : array_like, shape ``(M, 2)``
+        Evaluation points outside the inclusion, m.
+    center : (float, float)
+        Centre of the inclusion, m.
+    radius : float
+        Disc radius, m.
+    contrast : complex
+        Contrast κ = γ_disc / γ_water (``numpy.inf``: a perfect conductor at potential 0).
+    wavenumber : float
+        The wavenumber k, 1/m (> 0).
+    water_admittivity : complex, default 1.0
+        Admittivity γ of the water, S/m.
+    order : int, default 80
+        Highest angular mode ``n`` of the series.
+
+    Returns
+    -------
+    ndarray of complex, shape ``(M,)``
+        The modal perturbation ``ũ(x; k)``, V·m for currents in A.
+    """
     c = np.asarray(center, dtype=float)
     s = np.asarray(sources, dtype=float) - c
     x = np.asarray(points, dtype=float) - c
@@ -87,6 +137,37 @@ def ellipse_image(sources: np.ndarray, currents: np.ndarray, points: np.ndarray,
     """Perturbation at points ``(M, 2)`` of line sources ``(J, 2)`` near an ellipse (``k = 0``).
 
     ``semi_axes = (a, b)`` with ``a > b``, the first turned by ``angle`` from +x.
+
+    Parameters
+    ----------
+    sources : array_like, shape ``(J, 2)``
+        Source positions, m (outside the inclusion).
+    currents : array_like, shape ``(J,)``
+        Source strengths, A/m for line sources.
+    points : array_like, shape ``(M, 2)``
+        Evaluation points outside the inclusion, m.
+    center : (float, float)
+        Centre of the inclusion, m.
+    semi_axes : (float, float)
+        Semi-axes ``(a, b)``, m, with ``a > b``.
+    angle : float
+        Angle of the ``a`` axis from +x, rad.
+    contrast : complex
+        Contrast κ = γ_ellipse / γ_water (``numpy.inf``: a floating perfect conductor).
+    water_admittivity : complex, default 1.0
+        Admittivity γ of the water, S/m.
+    order : int, default 200
+        Highest elliptic mode ``n`` of the series.
+
+    Returns
+    -------
+    ndarray of complex, shape ``(M,)``
+        The perturbation potential, V (for currents in A/m).
+
+    Raises
+    ------
+    ValueError
+        Unless ``a > b``.
     """
     a, b = semi_axes
     if not a > b:

@@ -9,7 +9,7 @@ triangular solve and the potentials at the receptors.
 
 Images are complex for lossy or capacitive materials. :meth:`BemModel.complex_image` returns
 Φ; :meth:`BemModel.image` returns the rig-measurable amplitude image, the in-phase part of Φ
-relative to the nominal field's phase (the phase of ``1/γ_water``, ``PHYSICS.md`` §5), which is
+relative to the nominal field's phase (the phase of ``1/γ_water``, ``docs/physics.md``), which is
 Φ itself for real admittivities.
 """
 
@@ -51,6 +51,18 @@ def in_phase(image: np.ndarray, water_admittivity: complex) -> np.ndarray:
     """In-phase part of a complex image relative to the nominal phase ``arg(1/γ_water)``.
 
     ``Re(Φ · γ/|γ|)``, in volts, same shape as ``image``.
+
+    Parameters
+    ----------
+    image : array_like of complex
+        Complex electric image Φ, V (any shape).
+    water_admittivity : complex
+        Admittivity γ of the water at the working frequency, S/m.
+
+    Returns
+    -------
+    ndarray of float
+        The in-phase image, V, same shape as ``image``.
     """
     gamma = complex(water_admittivity)
     return np.real(np.asarray(image) * (gamma / abs(gamma)))
@@ -65,7 +77,7 @@ class BemModel:
         Obstacles, water and frequency.
     dimension : {"2.5d", "2d"}, default "2.5d"
         ``"2.5d"``: 3D point electrodes in the plane z = 0 and infinitely tall obstacles (the
-        cosine transform of ``PHYSICS.md`` §3), or water of finite ``depth``. ``"2d"``: line
+        cosine transform of ``docs/physics.md``), or water of finite ``depth``. ``"2d"``: line
         electrodes (the planar problem a 2D finite-element model solves).
     panel_size : float, default 0.01
         Largest boundary panel in metres. Images are accurate to about 1 % of their
@@ -218,6 +230,18 @@ class BemModel:
     def complex_image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
         """Complex electric image Φ in volts, shape ``(..., m)``.
 
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout, currents and disc radius).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray of complex, shape ``(..., m)``
+            Complex electric image at the ``m`` receptors, V.
+
         Raises
         ------
         GeometryError
@@ -243,12 +267,39 @@ class BemModel:
         return image.reshape(*pose.shape, sensor.receptors)
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
-        """Amplitude (in-phase) electric image in volts, shape ``(..., m)``; see
-        :meth:`complex_image` for errors and warnings."""
+        """Amplitude (in-phase) electric image in volts, shape ``(..., m)``.
+
+        See :meth:`complex_image` for errors and warnings.
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor (electrode layout, currents and disc radius).
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            In-phase part of Φ relative to ``arg(1/γ_water)`` (:func:`in_phase`), V.
+        """
         return in_phase(self.complex_image(sensor, poses), self.water_admittivity)
 
     def clearance(self, poses: Pose | object, radius: float) -> np.ndarray:
-        """Gap in metres between a disc of ``radius`` and the nearest obstacle, ``(...)``."""
+        """Gap in metres between a disc of ``radius`` and the nearest obstacle, ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Sensor poses (m, m, rad); only the centre ``(x, y)`` enters.
+        radius : float
+            Disc radius, m (≥ 0).
+
+        Returns
+        -------
+        ndarray, shape ``(...)``
+            Clearance, m; negative where the disc overlaps an obstacle.
+        """
         return self._scene.clearance(poses, radius)
 
     def potential(self, sources: object, currents: object, points: object) -> np.ndarray:
@@ -265,16 +316,40 @@ class BemModel:
 
         Returns
         -------
-        numpy.ndarray, shape ``(..., M)``
+        numpy.ndarray of complex, shape ``(..., M)``
+            The perturbation potential, V.
+
+        Raises
+        ------
+        GeometryError
+            If a source or point lies inside or on an obstacle.
         """
         src, cur, pts = self._batch(sources, currents, points)
         return self._evaluate(src[0], cur, pts[0]).reshape(*src[1], pts[0].shape[1])
 
     def modal_potential(self, sources: object, currents: object, points: object,
                         wavenumber: float) -> np.ndarray:
-        """The 2D modal perturbation ``ũ_s(x; k)`` (complex, V·m⁻¹ for point currents) of
-        one wavenumber, for checks of a single transmission problem. Shapes as
-        :meth:`potential`."""
+        """The 2D modal perturbation ``ũ_s(x; k)`` of one wavenumber.
+
+        Complex, V·m for point currents (the rule's weights are 1/m), V for line currents;
+        for checks of a single transmission problem. Shapes as :meth:`potential`.
+
+        Parameters
+        ----------
+        sources : array_like, shape ``(..., J, 2)``
+            Electrode positions, m.
+        currents : array_like, shape ``(J,)``
+            Electrode currents, A (A/m in ``2d``).
+        points : array_like, shape ``(..., M, 2)``
+            Where to evaluate (m), broadcast against the batch of ``sources``.
+        wavenumber : float
+            The wavenumber k, 1/m (finite, ≥ 0; 0 is the 2D Laplace problem). One of the
+            rule's wavenumbers reuses its factorisation; any other is factorised here.
+
+        Returns
+        -------
+        numpy.ndarray of complex, shape ``(..., M)``
+        """
         k = float(wavenumber)
         if k < 0 or not np.isfinite(k):
             raise ParameterError("wavenumber", wavenumber, "must be finite and ≥ 0")

@@ -7,7 +7,7 @@ formulation needs water on the outside of every boundary). Each body is classifi
   :mod:`.system` (total potential 0 for ``k > 0``, a floating potential with zero net current
   for ``k = 0``). Chosen when the obstacle says so or, by default, when ``|κ| ≥ 10⁶``: the
   relative error of treating a finite ``κ`` as infinite is ``O(1/|κ|)``, while a merely very
-  large κ makes the second-kind system nearly singular (``PHYSICS.md`` §4);
+  large κ makes the second-kind system nearly singular (``docs/physics.md``);
 * ``"dielectric"`` — ``λ = (κ + 1) / (2(κ − 1))`` with the complex contrast κ.
 
 Bodies with ``|κ − 1| ≤ 10⁻¹²`` are invisible and dropped. Every ring (shell and holes) is cut
@@ -45,7 +45,29 @@ __all__ = ["PERFECT_CONDUCTOR_CONTRAST", "Body", "Panels", "discretise"]
 
 @dataclass(frozen=True)
 class Body:
-    """A connected piece of obstacle material, as the solver sees it."""
+    """A connected piece of obstacle material, as the solver sees it.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Names of the scene obstacles it is made of.
+    material : Material
+        Their common material.
+    kind : {"conductor", "dielectric"}
+        How the solver treats it (see the module notes).
+    contrast : complex
+        Contrast κ = γ_body / γ_water (``inf`` for a perfect conductor set by the user).
+    lam : complex
+        Coefficient λ of the boundary integral equation (½ for conductors, unused there).
+    enclosure : bool
+        Whether the body has holes (water inside it).
+    first, last : int
+        Panels ``first … last − 1`` belong to this body.
+    geometry : shapely.geometry.Polygon
+        The merged outline, m (counter-clockwise shell).
+    panel_size : float, default 0.0
+        Largest panel length used on this body, m.
+    """
 
     #: Names of the scene obstacles it is made of.
     names: tuple[str, ...]
@@ -80,6 +102,38 @@ class Panels:
     the water) on the true boundary; ``length`` is the arc length; ``gauss3``/``weight3`` and
     ``gauss8``/``weight8`` are 3- and 8-point Gauss–Legendre points ``(N, g, 2)`` and weights
     ``(N, g)`` on the true boundary; ``self_log[i] = ∫_i ln|mid_i − y| ds``.
+
+    Parameters
+    ----------
+    start, end : ndarray, shape ``(N, 2)``
+        Ends of each panel's chord, m.
+    mid : ndarray, shape ``(N, 2)``
+        Collocation point on the true boundary, m.
+    tangent : ndarray, shape ``(N, 2)``
+        Unit vector along the chord, from ``start`` to ``end``.
+    normal : ndarray, shape ``(N, 2)``
+        Unit normal at ``mid``, into the water.
+    length : ndarray, shape ``(N,)``
+        Arc length, m.
+    chord : ndarray, shape ``(N,)``
+        Chord length ``|end − start|``, m.
+    curved : ndarray of bool, shape ``(N,)``
+        Whether the panel is an arc of a circle or ellipse.
+    gauss3, weight3 : ndarray, shapes ``(N, 3, 2)`` and ``(N, 3)``
+        3-point Gauss–Legendre points (m) and weights (m, with the arc-length Jacobian).
+    gauss8, weight8 : ndarray, shapes ``(N, 8, 2)`` and ``(N, 8)``
+        8-point Gauss–Legendre points (m) and weights (m).
+    self_log : ndarray, shape ``(N,)``
+        ``∫_i ln|mid_i − y| ds`` over the panel itself, m.
+    dirichlet : ndarray of bool, shape ``(N,)``
+        Whether the panel belongs to a perfect conductor.
+    robin : ndarray, shape ``(N,)``
+        η (1/m) of the combined condition on conductor panels (2π over the body's
+        perimeter), 0 on dielectrics.
+    body : ndarray of int, shape ``(N,)``
+        Index into ``bodies`` of each panel's body.
+    bodies : tuple of Body
+        The bodies, in panel order.
     """
 
     start: np.ndarray
@@ -266,6 +320,7 @@ def discretise(scene: Scene, panel_size: float,
     Parameters
     ----------
     scene : Scene
+        Obstacles, water and frequency.
     panel_size : float
         Largest panel length in metres (an obstacle's own ``panel_size`` overrides it).
     perfect_conductor_contrast : float, default 10⁶

@@ -1,7 +1,7 @@
 """Modal rules: how 2D problems at wavenumbers k combine into the potential of 3D point sources.
 
 For z-invariant obstacles and electrodes in the plane ``z = z_s``, a cosine transform along z
-turns the 3D problem into 2D transmission problems for ``−Δ + k²`` (``PHYSICS.md`` §3)::
+turns the 3D problem into 2D transmission problems for ``−Δ + k²`` (``docs/physics.md``)::
 
     u(x, z_s) = Σ_i w_i ũ(x; k_i).
 
@@ -42,7 +42,21 @@ __all__ = ["ModalRule", "cosine_transform_rule", "depth_rule", "planar_rule"]
 
 @dataclass(frozen=True)
 class ModalRule:
-    """Wavenumbers and weights: ``u(x) = Σ_i weights[i] · ũ(x; wavenumbers[i])``."""
+    """Wavenumbers and weights: ``u(x) = Σ_i weights[i] · ũ(x; wavenumbers[i])``.
+
+    Parameters
+    ----------
+    wavenumbers : ndarray, shape ``(K,)``
+        Wavenumbers k in 1/m, ascending; ``0`` means the 2D Laplace problem.
+    weights : ndarray, shape ``(K,)``
+        Weights (1/m for transforms, 1 for the planar rule).
+    kind : {"2.5d", "depth", "2d"}
+        Which rule it is.
+    min_distance : float
+        Closest approach (m) to a boundary for which the rule keeps its stated accuracy.
+    description : str
+        One line describing the rule.
+    """
 
     #: Wavenumbers k in 1/m, shape ``(K,)``, ascending; ``0`` means the 2D Laplace problem.
     wavenumbers: np.ndarray
@@ -78,6 +92,10 @@ def cosine_transform_rule(
         Step ``h`` in ``ln k``.
     k_min, k_max : float, optional
         Override the range (1/m).
+
+    Returns
+    -------
+    ModalRule
     """
     d = check_positive("min_distance", min_distance)
     size = max(check_positive("scene_size", scene_size), 0.5)
@@ -116,6 +134,11 @@ def depth_rule(
         Relative size of the first neglected mode.
     max_modes : int, default 400
         Refuse rules longer than this (one factorisation per mode).
+
+    Returns
+    -------
+    ModalRule
+        Modes of zero weight (odd modes at mid-depth) are dropped.
     """
     big_h = check_positive("depth", depth)
     z = check_positive("sensor_depth", sensor_depth)

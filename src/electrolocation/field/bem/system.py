@@ -2,7 +2,7 @@
 
 With the perturbation written as a single layer ``u_s = S_k[φ]`` over all boundaries (normals
 from the material into the water), the flux condition gives on every boundary
-(``PHYSICS.md`` §4)::
+(``docs/physics.md``)::
 
     (λ I + K_k*) φ = −∂u₀/∂n,   λ = (κ + 1) / (2(κ − 1)),   κ = γ_body / γ_water,
 
@@ -54,6 +54,17 @@ class ModalSystem:
     right-hand sides are real: two real products instead of one complex one with half its
     multiplications by zero. The systems are second-kind (condition numbers of order 10–100),
     so the inverse loses no accuracy that the factors would keep.
+
+    Parameters
+    ----------
+    wavenumber : float
+        The wavenumber k, 1/m (0: the 2D problem, with floating conductors).
+    inverse_real : ndarray, shape ``(N + C, N + C)``
+        Real part of the inverse; C floating conductors (``k = 0`` only).
+    inverse_imag : ndarray, shape ``(N + C, N + C)``, optional
+        Imaginary part, or ``None`` for a real system.
+    panels : int
+        Number of panels N (the system has N + C rows).
     """
 
     wavenumber: float
@@ -76,7 +87,18 @@ class ModalSystem:
         return int(self.inverse_real.nbytes + extra)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """Solutions for real right-hand sides ``(P, N + C)``, shape ``(P, N + C)``."""
+        """Solutions for real right-hand sides ``(P, N + C)``, shape ``(P, N + C)``.
+
+        Parameters
+        ----------
+        rhs : ndarray, shape ``(P, N + C)``
+            Real right-hand sides, one row per electrode set.
+
+        Returns
+        -------
+        ndarray, shape ``(P, N + C)``
+            Real, or complex for a complex system.
+        """
         real = rhs @ self.inverse_real.T
         if self.inverse_imag is None:
             return real
@@ -92,7 +114,16 @@ def _floating(panels: Panels, wavenumber: float) -> list[int]:
 def assemble(panels: Panels, wavenumber: float) -> np.ndarray:
     """The collocation matrix (bordered for floating conductors when k = 0).
 
-    Dielectric rows hold ``λ I + K_k*``, conductor rows the single layer ``S_k``.
+    Dielectric rows hold ``λ I + K_k*``, conductor rows the combined condition
+    ``½ I + K_k* + η S_k`` (the module notes); for ``k = 0`` each conductor adds a column
+    ``−η`` (its potential) and a row of panel lengths (zero net current).
+
+    Parameters
+    ----------
+    panels : Panels
+        The boundary discretisation (N panels).
+    wavenumber : float
+        The wavenumber k, 1/m (≥ 0).
 
     Returns
     -------
@@ -121,7 +152,19 @@ def assemble(panels: Panels, wavenumber: float) -> np.ndarray:
 
 
 def factorise(panels: Panels, wavenumber: float) -> ModalSystem:
-    """Assemble, LU-factorise and invert the system of one wavenumber."""
+    """Assemble, LU-factorise and invert the system of one wavenumber.
+
+    Parameters
+    ----------
+    panels : Panels
+        The boundary discretisation.
+    wavenumber : float
+        The wavenumber k, 1/m (≥ 0).
+
+    Returns
+    -------
+    ModalSystem
+    """
     matrix = assemble(panels, wavenumber)
     lu, pivots = scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False)
     getri = scipy.linalg.get_lapack_funcs("getri", (lu,))
@@ -142,12 +185,19 @@ def solve_density(panels: Panels, system: ModalSystem, sources: np.ndarray,
     Parameters
     ----------
     panels : Panels
+        The boundary discretisation (N panels).
     system : ModalSystem
+        The factorised system of one wavenumber on ``panels``.
     sources : numpy.ndarray, shape ``(P, J, 2)``
+        Electrode positions, m.
     currents : numpy.ndarray, shape ``(J,)``
+        Electrode currents, A (A/m for line electrodes).
     centres : numpy.ndarray, shape ``(P, 2)``, optional
         Sensor centres: with ``scale`` (the radius in metres that holds every electrode), the
         right-hand side uses the multipole expansion of :mod:`._expansion` for far panels.
+    scale : float, default 0.0
+        The radius (m) about ``centres`` that holds every electrode; used only with
+        ``centres``.
 
     Returns
     -------
@@ -173,9 +223,16 @@ def perturbation(panels: Panels, system: ModalSystem, sources: np.ndarray,
 
     Parameters
     ----------
+    panels : Panels
+        The boundary discretisation.
+    system : ModalSystem
+        The factorised system of one wavenumber on ``panels``.
     sources : numpy.ndarray, shape ``(P, J, 2)``
+        Electrode positions, m.
     currents : numpy.ndarray, shape ``(J,)``
+        Electrode currents, A (A/m for line electrodes).
     points : numpy.ndarray, shape ``(P, M, 2)``
+        Evaluation points in the water, m.
     centres, scale : optional
         Sensor centres ``(P, 2)`` and the radius (m) holding every electrode and point: far
         panels then interact through the expansions of :mod:`._expansion`.
@@ -183,6 +240,7 @@ def perturbation(panels: Panels, system: ModalSystem, sources: np.ndarray,
     Returns
     -------
     numpy.ndarray, shape ``(P, M)``
+        Real or complex, as the system; divide by ``γ_water`` for ``ũ_s``.
     """
     density = solve_density(panels, system, sources, currents, centres, scale)
     out = np.empty(points.shape[:2], dtype=density.dtype)

@@ -38,7 +38,27 @@ _POINTS = np.array([[0.09, 0.0], [0.0, 0.10], [-0.08, -0.07], [0.20, 0.20], [0.0
 
 @dataclass(frozen=True)
 class ValidationCase:
-    """One row of the validation table."""
+    """One row of the validation table.
+
+    Parameters
+    ----------
+    name : str
+        The row's label in the table (e.g. ``"tunnel, conducting plates"``).
+    description : str
+        What is compared with what.
+    tolerance : float
+        Largest acceptable error (relative, see ``metric``).
+    error : float
+        Measured error.
+    metric : str
+        How the error is measured.
+    justification : str
+        Why the tolerance is what it is.
+    rate : float, optional
+        Fitted convergence rate under panel refinement (``None`` if not a refinement study).
+    min_rate : float, optional
+        Smallest acceptable fitted rate.
+    """
 
     name: str
     #: What is compared with what.
@@ -221,7 +241,7 @@ def _inclusion_cases() -> list[ValidationCase]:
             lambda g, k=kappa: exact.disc_image(_SOURCES, _CURRENTS, _POINTS, (0, 0), 0.05, k,
                                                  g),
             f"disc 2d, {tag}", f"disc r = 5 cm, two line sources, {tag}, vs the exact image "
-            "(PHYSICS.md §4); for a circle at k = 0 the discrete solution is exactly ∝ β, so "
+            "(docs/physics.md); for a circle at k = 0 the discrete solution is exactly ∝ β, so "
             "the relative error is the same for every finite κ",
         ))
     for kappa, tag in ((4.0, "κ = 4"), (0.1 - 0.2j, "κ = 0.1 − 0.2i")):
@@ -360,6 +380,16 @@ CASES: dict[str, Callable[[], ValidationCase | list[ValidationCase]]] = {
 
 
 def run_case(name: str) -> list[ValidationCase]:
-    """Compute one entry of :data:`CASES` (some give several rows)."""
+    """Compute one entry of :data:`CASES` (some give several rows).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CASES`.
+
+    Returns
+    -------
+    list of ValidationCase
+    """
     result = CASES[name]()
     return result if isinstance(result, list) else [result]

@@ -36,7 +36,21 @@ __all__ = ["PERFECT_CONDUCTOR_CONTRAST", "FemBody", "FemMesh", "mesh_scene"]
 
 @dataclass(frozen=True)
 class FemBody:
-    """A connected piece of obstacle material."""
+    """A connected piece of obstacle material.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Names of the scene's obstacles that make it up.
+    contrast : complex
+        Admittivity contrast of its material against the water.
+    conductor : bool
+        Treated as a perfect conductor (a hole in the mesh) rather than meshed.
+    geometry : shapely.geometry.Polygon
+        Its outline (exterior counter-clockwise), m.
+    outline : Circle or Ellipse or None
+        The exact curve when the body is a single circle or ellipse, else None.
+    """
 
     names: tuple[str, ...]
     contrast: complex
@@ -47,8 +61,23 @@ class FemBody:
 
 @dataclass(frozen=True)
 class FemMesh:
-    """Mesh arrays: points ``(2, P)`` (m), triangles ``(3, T)``, region per triangle ``(T,)``
-    (−1 water, else the body index), bodies, and the outer radius and centre."""
+    """Mesh arrays: points, triangles, region per triangle, bodies, and the outer disc.
+
+    Parameters
+    ----------
+    points : ndarray, shape ``(2, P)``
+        Mesh vertices, m.
+    triangles : ndarray of int, shape ``(3, T)``
+        Vertex indices of each triangle.
+    region : ndarray of int, shape ``(T,)``
+        −1 for water, else the index of the triangle's body in ``bodies``.
+    bodies : tuple of FemBody
+        The obstacle bodies (perfect conductors are holes).
+    centre : ndarray, shape ``(2,)``
+        Centre of the truncated domain, m.
+    outer_radius : float
+        Radius of the truncated domain, m.
+    """
 
     points: np.ndarray
     triangles: np.ndarray
@@ -117,6 +146,7 @@ def mesh_scene(
     Parameters
     ----------
     scene : Scene
+        The obstacles and the water.
     focus : array_like, shape ``(F, 2)``
         Points (m) around which the mesh is finest.
     h_min : float

@@ -1,7 +1,7 @@
 """Finite-element reference for the 2D modal transmission problems (scikit-fem, P2 triangles).
 
 For a wavenumber ``k ≥ 0`` (``k = 0``: the 2D Laplace problem of line electrodes; ``k > 0``: one
-mode of the cosine transform, ``PHYSICS.md`` §3) the perturbation ``u_s = u − u₀`` of the
+mode of the cosine transform, ``docs/physics.md``) the perturbation ``u_s = u − u₀`` of the
 incident field ``u₀ = ũ₀/γ_water`` satisfies, with κ the contrast of each region (1 in water)::
 
     ∫ κ (∇u_s·∇v + k² u_s v) + ∫_Γout β u_s v = −Σ_obstacles (κ − 1) ∫ (∇u₀·∇v + k² u₀ v)
@@ -34,7 +34,26 @@ __all__ = ["FemReference", "incident_fields"]
 
 def incident_fields(points: np.ndarray, sources: np.ndarray, currents: np.ndarray,
                     wavenumber: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``ũ₀ = Σ I_j G_k(x − c_j)`` and its gradient at points ``(2, …)``; returns (u, ux, uy)."""
+    """``ũ₀ = Σ I_j G_k(x − c_j)`` and its gradient at points ``(2, …)``; returns (u, ux, uy).
+
+    ``G_k = K₀(k r) / 2π`` for ``k > 0`` and ``−ln r / 2π`` for ``k = 0``.
+
+    Parameters
+    ----------
+    points : ndarray, shape ``(2, ...)``
+        Evaluation points, x and y first, m.
+    sources : ndarray, shape ``(J, 2)``
+        Electrode positions ``c_j``, m.
+    currents : ndarray, shape ``(J,)``
+        Electrode currents ``I_j``.
+    wavenumber : float
+        The mode's wavenumber ``k`` (≥ 0), 1/m.
+
+    Returns
+    -------
+    u, ux, uy : ndarray, shape ``(...)``
+        ``ũ₀`` and its x and y derivatives (not divided by the water's admittivity).
+    """
     x = points[0][..., None] - sources[:, 0]
     y = points[1][..., None] - sources[:, 1]
     r = np.hypot(x, y)
@@ -53,6 +72,7 @@ class FemReference:
     Parameters
     ----------
     scene : Scene
+        The obstacles and the water.
     h_min : float, default 0.004
         Mesh size (m) at the electrodes and evaluation points.
     grading : float, default 0.25
@@ -74,15 +94,50 @@ class FemReference:
         self.last_dofs = 0
 
     def mesh(self, focus: np.ndarray) -> FemMesh:
-        """The locally refined mesh for a set of focus points ``(F, 2)``."""
+        """The locally refined mesh for a set of focus points ``(F, 2)``.
+
+        Parameters
+        ----------
+        focus : array_like, shape ``(F, 2)``
+            Points where the mesh is finest (electrodes and evaluation points), m.
+
+        Returns
+        -------
+        FemMesh
+            The mesh of :func:`~electrolocation.field.fem.mesh.mesh_scene`.
+        """
         return mesh_scene(self.scene, focus, h_min=self.h_min, h_max=self.h_max,
                           grading=self.grading, outer_radius=self.outer_radius)
 
     def modal_potential(self, sources: object, currents: object, points: object,
                         wavenumber: float) -> np.ndarray:
-        """Modal perturbation ``ũ_s(x; k)`` (complex) at ``points (M, 2)`` of electrodes
-        ``sources (J, 2)`` with ``currents (J,)``, one finite-element solve (mesh refined around
-        the sources and points)."""
+        """Modal perturbation ``u_s(x; k)`` (complex) at ``points`` for the electrodes ``sources``.
+
+        One finite-element solve, the mesh refined around the sources and the points.
+
+        Parameters
+        ----------
+        sources : array_like, shape ``(J, 2)``
+            Electrode positions, m (in the water).
+        currents : array_like, shape ``(J,)``
+            Electrode currents, one per source.
+        points : array_like, shape ``(M, 2)``
+            Evaluation points, m (in the water).
+        wavenumber : float
+            The mode's wavenumber ``k`` (≥ 0), 1/m.
+
+        Returns
+        -------
+        ndarray of complex, shape ``(M,)``
+            The perturbation ``u − u₀``, divided by the water's admittivity.
+
+        Raises
+        ------
+        ParameterError
+            If ``k < 0`` or the currents do not match the sources.
+        GeometryError
+            If a source or a point is not in the water.
+        """
         from skfem import Basis, BilinearForm, ElementTriP2, FacetBasis, LinearForm, MeshTri, asm
         from skfem.helpers import dot, grad
 

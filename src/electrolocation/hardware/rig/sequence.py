@@ -1,4 +1,7 @@
-"""The operation sequence of §5.4: :func:`run_rig` and the per-trial loop behind it.
+"""The operation sequence of §5.4: :func:`run_rig`, and :class:`RigWorld`, one trial as a world.
+
+The loop itself is :func:`electrolocation.navigate.drive`, the simulation's; this module keeps
+only the devices, the phases and safety.
 
 The phases of one iteration (:data:`PHASES`) and the safety rules are described in
 :mod:`electrolocation.hardware.rig`.
@@ -18,9 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from ...assembly import Assembly
 from ...errors import HardwareError, TargetNotReachedError
-from ...navigate.engine import Trajectories
+from ...field.base import FieldModel
+from ...navigate import Navigator, Observation, Recording, Reference, drive
+from ...sensor import RingSensor
+from ...vehicle import Unicycle
 from ..relay import NoRelay
 from ..runlog import RunLog
 from ..signal import Calibration, Reading, SignalChain
@@ -28,70 +33,46 @@ from ..watchdog import Watchdog
 from .outcome import RigFault, RigResult, SafeState, SignalQualityError
 from .settings import Devices, RigSettings
 
-__all__ = ["PHASES", "run_rig"]
+__all__ = ["PHASES", "RigWorld", "run_rig"]
 
 #: Phases of one iteration, in order.
 PHASES = ("stop", "acquire", "process", "start", "move")
 
 
-@dataclass
-class _Trial:
-    poses: list = field(default_factory=list)
-    estimates: list = field(default_factory=list)
-    commands: list = field(default_factory=list)
-    clearance: list = field(default_factory=list)
-    images: list = field(default_factory=list)
-    collided: bool = False
+class _Rig:
+    """The devices under the watchdog: relay, DAQ and stage calls with deadlines, moves checked."""
 
-
-class _Runner:
-    def __init__(self, assembly: Assembly, devices: Devices, chain: SignalChain,
-                 calibration: Calibration, settings: RigSettings, log: RunLog,
-                 watchdog: Watchdog) -> None:
-        self.assembly = assembly
+    def __init__(self, devices: Devices, settings: RigSettings, watchdog: Watchdog) -> None:
         self.devices = devices
-        self.chain = chain
-        self.calibration = calibration
         self.settings = settings
-        self.log = log
         self.watchdog = watchdog
-        self.clock = devices.clock
-        self.speed = assembly.vehicle.speed
-        self.timing: dict[str, list[float]] = {name: [] for name in (*PHASES, "iteration")}
-        self.trials: list[_Trial] = []
-        self.iterations = 0
-        self.example: dict = {}
-        self.per_iteration: list[dict] = []
-        self.where = "start"
         self.stage_yaw: float | None = None
 
-    # --- device calls ---------------------------------------------------------------------
-
-    def _relay(self, on: bool) -> None:
+    def relay(self, on: bool) -> None:
         relay = self.devices.relay
         action = "motors on" if on else "motors off"
         self.watchdog.call("relay", action, relay.motors_on if on else relay.motors_off,
                            timeout=self.settings.relay_timeout,
                            check="the relay board and its link")
 
-    def _acquire(self) -> np.ndarray:
+    def acquire(self) -> np.ndarray:
         daq = self.devices.daq
         timeout = daq.settings.duration + self.settings.acquire_margin + daq.settings.timeout
         return self.watchdog.call("daq", "acquire", daq.acquire, timeout=timeout,
                                   check="the DAQ board, its cable and driver (NI MAX)")
 
-    def _move(self, target_stage: np.ndarray, feed: float, what: str) -> np.ndarray:
+    def move(self, target_stage: np.ndarray, feed: float, what: str) -> np.ndarray:
         """Move and read back; returns the reported stage position."""
         s = self.settings
         stage = self.devices.stage
-        current = self._stage_position(peek=True)
+        current = self.stage_position(peek=True)
         path = float(np.hypot(*(target_stage[:2] - current[:2]))) if current is not None else 0.0
         planned = path / feed + abs(target_stage[2] - (current[2] if current is not None
                                                        else target_stage[2])) / (math.pi / 2)
         timeout = s.move_factor * planned + s.move_margin
         self.watchdog.call("stage", what, stage.move_to, *target_stage, feed, timeout=timeout,
                            check="the gantry, its controller and the serial link")
-        reported = self._stage_position()
+        reported = self.stage_position()
         error = float(np.hypot(*(reported[:2] - target_stage[:2])))
         turn = abs(float(reported[2] - target_stage[2]))
         if error > s.position_tolerance or turn > s.yaw_tolerance:
@@ -104,7 +85,7 @@ class _Runner:
         self.stage_yaw = float(reported[2])
         return reported
 
-    def _stage_position(self, peek: bool = False) -> np.ndarray | None:
+    def stage_position(self, peek: bool = False) -> np.ndarray | None:
         stage = self.devices.stage
         if peek:
             last = getattr(stage, "last_position", None)
@@ -118,147 +99,303 @@ class _Runner:
                                 device="stage")
         return value
 
-    # --- the sequence ---------------------------------------------------------------------
+
+class RigWorld:
+    """One trial on the tank rig as a :class:`~electrolocation.navigate.World` (``N = 1``).
+
+    Each sample is one iteration of the operation sequence (:data:`PHASES`): :meth:`sense`
+    stops the motors, acquires and runs the signal chain; :meth:`execute` computes the next
+    pose with the vehicle model, checks it against the workspace, starts the motors and moves
+    the gantry; :meth:`end_step` logs the iteration. The navigation step in between is the
+    :class:`~electrolocation.navigate.Navigator`'s, as in the simulation.
+
+    Parameters
+    ----------
+    rig : _Rig
+        The devices under the watchdog.
+    chain : SignalChain
+        Samples → image.
+    calibration : Calibration
+        Nominal readings for ``Φ = V_pert − V_nom``.
+    model : FieldModel
+        The configured world, for the clearance at the reported pose (collisions).
+    sensor : RingSensor
+        The sensor (its radius for the clearance).
+    vehicle : Unicycle
+        Speed and the motion model that gives each move's target.
+    log : RunLog
+        Receives ``iteration`` and ``collision`` records.
+    trial : int
+        Trial number (for the log).
+    pose : ndarray, shape ``(3,)``
+        Reported world pose at the start (m, m, rad).
+    progress : _Progress
+        The run's shared record of where it is, its timings and its first reading.
+    """
+
+    def __init__(self, rig: _Rig, chain: SignalChain, calibration: Calibration,
+                 model: FieldModel, sensor: RingSensor, vehicle: Unicycle, log: RunLog,
+                 trial: int, pose: np.ndarray, progress: _Progress) -> None:
+        self.rig = rig
+        self.chain = chain
+        self.calibration = calibration
+        self.model = model
+        self.sensor = sensor
+        self.vehicle = vehicle
+        self.log = log
+        self.trial = trial
+        self.progress = progress
+        self.clock = rig.devices.clock
+        self._pose = np.asarray(pose, dtype=float).reshape(1, 3).copy()
+        self._commanded = self._pose[0].copy()
+        self._reading: Reading | None = None
+        self._target: np.ndarray | None = None
+        self._reached: np.ndarray | None = None
+        self._timing: dict[str, float] = {}
+        self._t_begin = 0.0
+        self._wall = 0.0
+        self._step = 0
+
+    @property
+    def count(self) -> int:
+        """One trajectory per trial."""
+        return 1
+
+    @property
+    def poses(self) -> np.ndarray:
+        """The reported world pose, shape ``(1, 3)``."""
+        return self._pose
+
+    def _where(self, what: str) -> None:
+        self.progress.where = f"trial {self.trial}, iteration {self._step}{what}"
+
+    def clearance(self, index: np.ndarray) -> np.ndarray:
+        """Clearance at the reported pose; on a collision the motors go off and it is logged.
+
+        Parameters
+        ----------
+        index : ndarray of int, shape ``(1,)``
+            Always ``[0]``.
+
+        Returns
+        -------
+        ndarray, shape ``(1,)``
+        """
+        self._where("")
+        gap = float(np.asarray(self.model.clearance(self._pose, self.sensor.radius))[0])
+        if gap <= 0.0:
+            self.rig.relay(False)
+            self.log.write("collision", t=self.clock.now(), trial=self.trial, k=self._step,
+                           pose=self._pose[0], clearance=gap)
+        self._gap = gap
+        return np.array([gap])
+
+    def sense(self, index: np.ndarray) -> Observation:
+        """Phases ``stop`` and ``acquire``, then the signal chain (``process`` starts here).
+
+        Parameters
+        ----------
+        index : ndarray of int, shape ``(1,)``
+            Always ``[0]``.
+
+        Returns
+        -------
+        Observation
+            The image; ``valid`` is False when a quality flag was raised (``on_flag =
+            "fault"`` raises :class:`SignalQualityError` instead).
+        """
+        s = self.rig.settings
+        self._timing = {}
+        self._target = self._reached = None
+        self._t_begin = self.clock.now()
+        self._where(", stop motors")
+        self.rig.relay(False)
+        self._timing["stop"] = self.clock.now() - self._t_begin
+        self._where(", acquire")
+        t0 = self.clock.now()
+        samples = self.rig.acquire()
+        self._timing["acquire"] = self.clock.now() - t0
+        self._where(", process")
+        self._wall = time.perf_counter()
+        reading = self.chain.process(samples, self.calibration)
+        self._reading = reading
+        if not self.progress.example:
+            self.progress.example.update(
+                {"samples": samples, "sample_rate": self.chain.sample_rate,
+                 "reading": reading, "time_offsets": self.chain.time_offsets})
+        flagged = bool(reading.quality.any)
+        if s.on_flag == "fault" and flagged:
+            raise SignalQualityError(
+                f"quality flags raised: {reading.quality.as_dict()}", device="daq",
+                check="electrodes and cables of the flagged channels; the motors must be "
+                "off while reading",
+            )
+        valid = not (flagged and s.on_flag == "hold")
+        return Observation(images=reading.image[None, :], valid=np.array([valid]))
+
+    def _end_processing(self) -> None:
+        elapsed = time.perf_counter() - self._wall
+        self.clock.account(elapsed)
+        self._timing["process"] = elapsed
+
+    def execute(self, commands: np.ndarray, dt: float, index: np.ndarray) -> None:
+        """Next pose from the vehicle model, workspace check, phases ``start`` and ``move``.
+
+        Parameters
+        ----------
+        commands : ndarray, shape ``(1,)``
+            Limited turn rate, rad/s.
+        dt : float
+            Control period, s.
+        index : ndarray of int, shape ``(1,)``
+            Always ``[0]``.
+        """
+        s = self.rig.settings
+        target_world = self.vehicle.step(self._pose[0], np.asarray(float(commands[0])), dt)
+        self._end_processing()
+        target_stage = s.frame.to_stage(target_world, self.rig.stage_yaw)
+        self._where(", workspace check")
+        s.workspace.check(target_stage)
+        self._where(", start motors")
+        t0 = self.clock.now()
+        self.rig.relay(True)
+        self._timing["start"] = self.clock.now() - t0
+        self._where(", move")
+        t0 = self.clock.now()
+        self._reached = s.frame.to_world(self.rig.move(target_stage, self.vehicle.speed,
+                                                       "move"))
+        self._timing["move"] = self.clock.now() - t0
+        self._target = target_world
+
+    def end_step(self, sample: int, estimates: np.ndarray, commands: np.ndarray,
+                 index: np.ndarray) -> None:
+        """Log the iteration and its phase timings; the reached pose becomes the current one.
+
+        Parameters
+        ----------
+        sample : int
+            Sample number ``k``.
+        estimates : ndarray, shape ``(1, 2)``
+            The navigator's estimate.
+        commands : ndarray, shape ``(1,)``
+            Its command.
+        index : ndarray of int, shape ``(1,)``
+            Always ``[0]``.
+        """
+        if self._target is None:  # the last sample: no move
+            self._end_processing()
+        timing = self._timing
+        timing["iteration"] = self.clock.now() - self._t_begin
+        self.progress.record_timing(timing)
+        reading = self._reading
+        self.log.write(
+            "iteration", t=self.clock.now(), trial=self.trial, k=sample,
+            time=sample * self.rig.settings.control_period,
+            pose_commanded=self._commanded, pose=self._pose[0], amplitudes=reading.rms,
+            image=reading.image, estimate=estimates[0], command=float(commands[0]),
+            target=self._target, reached=self._reached, clearance=self._gap,
+            timing=timing, flags=reading.quality.as_dict(),
+            residual=reading.fit.residual_rms, frequency=reading.fit.frequency,
+        )
+        if self._reached is not None:
+            self._pose = self._reached.reshape(1, 3).copy()
+            self._commanded = self._target
+        self._step = sample + 1
+
+
+@dataclass
+class _Progress:
+    """What the sequence has done so far: where it is, timings, trials, the first reading."""
+
+    settings: RigSettings
+    where: str = "start"
+    iterations: int = 0
+    example: dict = field(default_factory=dict)
+    per_iteration: list = field(default_factory=list)
+    trials: list = field(default_factory=list)
+    timing: dict = field(default_factory=lambda: {name: [] for name in (*PHASES, "iteration")})
+
+    def record_timing(self, timing: dict[str, float]) -> None:
+        for name, value in timing.items():
+            self.timing[name].append(value)
+        self.per_iteration.append(timing)
+        self.iterations += 1
+
+    def result(self, receptors: int, reference: Reference) -> RigResult:
+        samples = self.settings.steps + 1
+        n = max(1, len(self.trials))
+        recording = Recording.allocate(samples, n, receptors)
+        for i, trial in enumerate(self.trials):
+            for name in ("poses", "estimates", "commands", "clearance", "images"):
+                getattr(recording, name)[:, i] = getattr(trial, name)[:, 0]
+            recording.collided[i] = trial.collided[0]
+        time_base = self.settings.control_period * np.arange(samples)
+        trajectories = recording.trajectories(time_base, reference.states(recording.poses))
+        return RigResult(trajectories=trajectories, timing=self.timing,
+                         iterations=self.iterations, example=self.example,
+                         per_iteration=self.per_iteration)
+
+
+class _Runner:
+    def __init__(self, navigator: Navigator, model: FieldModel, sensor: RingSensor,
+                 reference: Reference, devices: Devices, chain: SignalChain,
+                 calibration: Calibration, settings: RigSettings, log: RunLog,
+                 watchdog: Watchdog) -> None:
+        self.navigator = navigator
+        self.model = model
+        self.sensor = sensor
+        self.reference = reference
+        self.devices = devices
+        self.chain = chain
+        self.calibration = calibration
+        self.settings = settings
+        self.log = log
+        self.watchdog = watchdog
+        self.clock = devices.clock
+        self.rig = _Rig(devices, settings, watchdog)
+        self.progress = _Progress(settings)
+
+    @property
+    def where(self) -> str:
+        return self.progress.where
+
+    @property
+    def iterations(self) -> int:
+        return self.progress.iterations
 
     def run(self, initial_poses: np.ndarray) -> None:
         s = self.settings
-        self.where = "start"
+        self.progress.where = "start"
         if s.home_on_start:
-            self._relay(True)
+            self.rig.relay(True)
             self.watchdog.call("stage", "home", self.devices.stage.home,
                                timeout=s.home_timeout, check="the limit switches and homing")
         for index, start in enumerate(initial_poses):
             self._trial(index, np.asarray(start, dtype=float))
 
-    def _clearance(self, pose: np.ndarray) -> float:
-        model, sensor = self.assembly.model, self.assembly.sensor
-        return float(np.asarray(model.clearance(pose[None], sensor.radius))[0])
-
     def _trial(self, index: int, start: np.ndarray) -> None:
-        s, a = self.settings, self.assembly
-        trial = _Trial()
-        self.trials.append(trial)
-        self.where = f"trial {index}, move to the start pose"
-        target = s.frame.to_stage(start, self.stage_yaw)
+        s = self.settings
+        recording = Recording.allocate(s.steps + 1, 1, self.sensor.receptors)
+        self.progress.trials.append(recording)
+        self.progress.where = f"trial {index}, move to the start pose"
+        target = s.frame.to_stage(start, self.rig.stage_yaw)
         s.workspace.check(target, "move to the start pose")
         self.log.write("trial", t=self.clock.now(), trial=index, initial_pose=start)
-        self._relay(True)
-        reported = self._move(target, s.travel_feed, "move to the start pose")
-        pose = s.frame.to_world(reported)
-        commanded = start
-        integral = 0.0
-        dt = s.control_period
-        for k in range(s.steps + 1):
-            self.where = f"trial {index}, iteration {k}"
-            gap = self._clearance(pose)
-            if gap <= 0.0:
-                trial.collided = True
-                self._relay(False)
-                self.log.write("collision", t=self.clock.now(), trial=index, k=k, pose=pose,
-                               clearance=gap)
-                break
-            timing: dict[str, float] = {}
-            t_begin = self.clock.now()
-            self.where = f"trial {index}, iteration {k}, stop motors"
-            self._relay(False)
-            timing["stop"] = self.clock.now() - t_begin
-            self.where = f"trial {index}, iteration {k}, acquire"
-            t0 = self.clock.now()
-            samples = self._acquire()
-            timing["acquire"] = self.clock.now() - t0
-            self.where = f"trial {index}, iteration {k}, process"
-            wall = time.perf_counter()
-            reading = self.chain.process(samples, self.calibration)
-            estimate = a.estimator(reading.image[None, :])[0]
-            command = float(a.vehicle.limit(a.controller.command(estimate[None, :],
-                                                                 np.array([integral])))[0])
-            integral += float(estimate[0]) * dt
-            last = k == s.steps
-            target_world = None if last else a.vehicle.step(pose, np.asarray(command), dt)
-            elapsed = time.perf_counter() - wall
-            self.clock.account(elapsed)
-            timing["process"] = elapsed
-            if not self.example:
-                self.example = {"samples": samples, "sample_rate": self.chain.sample_rate,
-                                "reading": reading, "time_offsets": self.chain.time_offsets}
-            trial.poses.append(pose)
-            trial.estimates.append(estimate)
-            trial.commands.append(command)
-            trial.clearance.append(gap)
-            trial.images.append(reading.image)
-            if s.on_flag == "fault" and reading.quality.any:
-                raise SignalQualityError(
-                    f"quality flags raised: {reading.quality.as_dict()}", device="daq",
-                    check="electrodes and cables of the flagged channels; the motors must be "
-                    "off while reading",
-                )
-            reached = None
-            if not last:
-                target_stage = s.frame.to_stage(target_world, self.stage_yaw)
-                self.where = f"trial {index}, iteration {k}, workspace check"
-                s.workspace.check(target_stage)
-                self.where = f"trial {index}, iteration {k}, start motors"
-                t0 = self.clock.now()
-                self._relay(True)
-                timing["start"] = self.clock.now() - t0
-                self.where = f"trial {index}, iteration {k}, move"
-                t0 = self.clock.now()
-                reached = s.frame.to_world(self._move(target_stage, self.speed, "move"))
-                timing["move"] = self.clock.now() - t0
-            timing["iteration"] = self.clock.now() - t_begin
-            for name, value in timing.items():
-                self.timing[name].append(value)
-            self.per_iteration.append(timing)
-            self._log_iteration(index, k, commanded, pose, reading, estimate, command,
-                                target_world, reached, gap, timing)
-            self.iterations += 1
-            if reached is not None:
-                pose, commanded = reached, target_world
-        self.where = f"trial {index}, end"
-        self._relay(False)
-        self.log.write("trial-end", t=self.clock.now(), trial=index, collided=trial.collided,
-                       samples=len(trial.poses))
-
-    def _log_iteration(self, trial: int, k: int, commanded, pose, reading: Reading, estimate,
-                       command, target, reached, gap, timing) -> None:
-        self.log.write(
-            "iteration", t=self.clock.now(), trial=trial, k=k,
-            time=k * self.settings.control_period,
-            pose_commanded=commanded, pose=pose, amplitudes=reading.rms, image=reading.image,
-            estimate=estimate, command=command, target=target, reached=reached, clearance=gap,
-            timing=timing, flags=reading.quality.as_dict(),
-            residual=reading.fit.residual_rms, frequency=reading.fit.frequency,
-        )
-
-    # --- results --------------------------------------------------------------------------
+        self.rig.relay(True)
+        reported = self.rig.move(target, s.travel_feed, "move to the start pose")
+        world = RigWorld(self.rig, self.chain, self.calibration, self.model, self.sensor,
+                         self.navigator.vehicle, self.log, index, s.frame.to_world(reported),
+                         self.progress)
+        drive(self.navigator, world, steps=s.steps, dt=s.control_period,
+              recording=recording)
+        self.progress.where = f"trial {index}, end"
+        self.rig.relay(False)
+        self.log.write("trial-end", t=self.clock.now(), trial=index,
+                       collided=bool(recording.collided[0]),
+                       samples=int(np.isfinite(recording.estimates[:, 0, 0]).sum()))
 
     def result(self) -> RigResult:
-        m = self.assembly.sensor.receptors
-        samples = self.settings.steps + 1
-        n = max(1, len(self.trials))
-        poses = np.full((samples, n, 3), np.nan)
-        estimates = np.full((samples, n, 2), np.nan)
-        commands = np.full((samples, n), np.nan)
-        clearance = np.full((samples, n), np.nan)
-        images = np.full((samples, n, m), np.nan)
-        collided = np.zeros(n, dtype=bool)
-        for i, trial in enumerate(self.trials):
-            count = len(trial.poses)
-            if count:
-                poses[:count, i] = trial.poses
-                estimates[:count, i] = trial.estimates
-                commands[:count, i] = trial.commands
-                clearance[:count, i] = trial.clearance
-                images[:count, i] = trial.images
-            collided[i] = trial.collided
-        trajectories = Trajectories(
-            time=self.settings.control_period * np.arange(samples), poses=poses,
-            states=self.assembly.reference.states(poses), estimates=estimates,
-            commands=commands, clearance=clearance, images=images, collided=collided,
-        )
-        return RigResult(trajectories=trajectories, timing=self.timing,
-                         iterations=self.iterations, example=self.example,
-                         per_iteration=self.per_iteration)
+        return self.progress.result(self.sensor.receptors, self.reference)
 
     def make_safe(self) -> SafeState:
         """Feed hold, then motors off; each attempted even if the other fails."""
@@ -298,19 +435,30 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
-def run_rig(assembly: Assembly, devices: Devices, chain: SignalChain, calibration: Calibration,
+def run_rig(navigator: Navigator, model: FieldModel, sensor: RingSensor, reference: Reference,
+            devices: Devices, chain: SignalChain, calibration: Calibration,
             settings: RigSettings, log: RunLog, initial_poses: Sequence[Any]) -> RigResult:
     """Run the operation sequence for each initial pose (one trial each).
 
     Parameters
     ----------
-    assembly : Assembly
-        The scenario's navigation objects (estimator, controller, vehicle, reference, model).
+    navigator : Navigator
+        The scenario's navigation step (estimator, controller, turn-rate limit), the same
+        object the simulation drives.
+    model : FieldModel
+        The configured world, for clearances (collisions) at the reported poses.
+    sensor : RingSensor
+        The sensor.
+    reference : Reference
+        The desired steady state (actual relative states in the result).
     devices : Devices
+        DAQ, stage, relay and clock.
     chain : SignalChain
+        Samples → images.
     calibration : Calibration
         Nominal readings for ``Φ = V_pert − V_nom``.
     settings : RigSettings
+        How the rig runs.
     log : RunLog
         Receives ``trial``, ``iteration``, ``collision``, ``trial-end`` and ``fault`` records.
     initial_poses : sequence of (x, y, θ)
@@ -326,7 +474,8 @@ def run_rig(assembly: Assembly, devices: Devices, chain: SignalChain, calibratio
         After any device fault or Ctrl-C, with the hardware made safe and the fault logged.
     """
     watchdog = Watchdog(devices.clock)
-    runner = _Runner(assembly, devices, chain, calibration, settings, log, watchdog)
+    runner = _Runner(navigator, model, sensor, reference, devices, chain, calibration,
+                     settings, log, watchdog)
     try:
         runner.run(np.asarray(initial_poses, dtype=float).reshape(-1, 3))
     except (Exception, KeyboardInterrupt) as error:
@@ -339,7 +488,7 @@ def run_rig(assembly: Assembly, devices: Devices, chain: SignalChain, calibratio
                   message=str(fault), check=fault.check,
                   motors=safe.motors, stage=safe.stage, notes=list(safe.notes),
                   iterations=runner.iterations,
-                  traceback=None if isinstance(error, (HardwareError, KeyboardInterrupt))
+                  traceback=None if isinstance(fault.cause, (HardwareError, KeyboardInterrupt))
                   else "".join(traceback.format_exception(error)))
         raise fault from error
     finally:

@@ -11,10 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..._validation import check_positive
+from ..._validation import check_choice, check_positive
 from ...errors import WorkspaceError
 from ...geometry import wrap_angle
 from ..clock import Clock
+from ..config import StageSection, WatchdogSection
 from ..daq import Daq
 from ..relay import Relay
 from ..stage import Stage
@@ -24,13 +25,32 @@ __all__ = ["Devices", "Frame", "RigSettings", "Workspace"]
 
 @dataclass(frozen=True)
 class Workspace:
-    """Allowed sensor-centre positions in stage coordinates, m."""
+    """Allowed sensor-centre positions in stage coordinates, m.
+
+    Parameters
+    ----------
+    x, y : (float, float)
+        Lowest and highest allowed stage x and y, m.
+    """
 
     x: tuple[float, float]
     y: tuple[float, float]
 
     def check(self, target: np.ndarray, what: str = "move") -> None:
-        """Raise :class:`WorkspaceError` if ``target`` (stage x, y, yaw) lies outside."""
+        """Raise :class:`WorkspaceError` if ``target`` (stage x, y, yaw) lies outside.
+
+        Parameters
+        ----------
+        target : array_like, shape ``(3,)``
+            Stage ``[x, y, yaw]`` (m, m, rad); only x and y are checked.
+        what : str, default "move"
+            What the target is for, in the error message.
+
+        Raises
+        ------
+        WorkspaceError
+            If ``target`` lies outside the workspace.
+        """
         (x0, x1), (y0, y1) = self.x, self.y
         x, y = float(target[0]), float(target[1])
         if not (x0 <= x <= x1 and y0 <= y <= y1):
@@ -58,7 +78,21 @@ class Frame:
     yaw_offset: float = 0.0
 
     def to_stage(self, pose: np.ndarray, near_yaw: float | None = None) -> np.ndarray:
-        """Stage ``[x, y, yaw]`` of world pose ``[x, y, θ]``; yaw unwrapped next to ``near_yaw``."""
+        """Stage ``[x, y, yaw]`` of world pose ``[x, y, θ]``; yaw unwrapped next to ``near_yaw``.
+
+        Parameters
+        ----------
+        pose : array_like, shape ``(3,)``
+            World pose (m, m, rad).
+        near_yaw : float, optional
+            Stage yaw, rad, that the result's yaw is brought within π of (so that the rotary
+            axis takes the short way); default: no unwrapping.
+
+        Returns
+        -------
+        ndarray, shape ``(3,)``
+            Stage ``[x, y, yaw]`` (m, m, rad).
+        """
         c, s = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
         x = self.origin[0] + c * pose[0] - s * pose[1]
         y = self.origin[1] + s * pose[0] + c * pose[1]
@@ -68,7 +102,18 @@ class Frame:
         return np.array([x, y, yaw])
 
     def to_world(self, stage: np.ndarray) -> np.ndarray:
-        """World pose ``[x, y, θ]`` (θ wrapped) of stage coordinates."""
+        """World pose ``[x, y, θ]`` (θ wrapped) of stage coordinates.
+
+        Parameters
+        ----------
+        stage : array_like, shape ``(3,)``
+            Stage ``[x, y, yaw]`` (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape ``(3,)``
+            World pose (m, m, rad), θ wrapped to (−π, π].
+        """
         c, s = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
         dx, dy = stage[0] - self.origin[0], stage[1] - self.origin[1]
         return np.array([c * dx + s * dy, -s * dx + c * dy,
@@ -77,7 +122,11 @@ class Frame:
 
 @dataclass(frozen=True)
 class RigSettings:
-    """How the rig runs (SI units).
+    """How the rig runs (SI units): the scenario's time base and the typed config sections.
+
+    Nothing here has a default of its own: the deadlines, feeds and tolerances are read from
+    the ``[stage]`` and ``[watchdog]`` sections of :class:`~..config.RigConfig`, the one place
+    they are written.
 
     Parameters
     ----------
@@ -86,46 +135,101 @@ class RigSettings:
     duration : float
         Navigation time per trial, s.
     workspace : Workspace
+        Allowed stage positions.
+    stage : StageSection
+        ``[stage]``: travel feed, position and yaw tolerances, homing.
+    watchdog : WatchdogSection
+        ``[watchdog]``: the deadlines.
+    on_flag : {"hold", "record", "fault"}
+        What a flagged reading does (``[signal] on_flag``).
     frame : Frame
-    travel_feed : float
-        Feed to each trial's start pose, m/s.
-    position_tolerance, yaw_tolerance : float
-        Largest accepted distance (m) and yaw difference (rad) between target and reported pose.
-    relay_timeout, acquire_margin, move_factor, move_margin, stop_timeout, home_timeout : float
-        Watchdog deadlines (see :class:`~.config.WatchdogSection`).
-    home_on_start : bool
-    on_flag : {"record", "fault"}
+        World ↔ stage coordinates.
     """
 
     control_period: float
     duration: float
     workspace: Workspace
+    stage: StageSection
+    watchdog: WatchdogSection
+    on_flag: str
     frame: Frame = Frame()
-    travel_feed: float = 0.05
-    position_tolerance: float = 2.5e-4
-    yaw_tolerance: float = 5e-3
-    relay_timeout: float = 2.0
-    acquire_margin: float = 1.5
-    move_factor: float = 3.0
-    move_margin: float = 3.0
-    stop_timeout: float = 2.0
-    home_timeout: float = 180.0
-    home_on_start: bool = False
-    on_flag: str = "record"
 
     def __post_init__(self) -> None:
         check_positive("control_period", self.control_period)
         check_positive("duration", self.duration)
+        check_choice("on_flag", self.on_flag, ("hold", "record", "fault"))
 
     @property
     def steps(self) -> int:
         """Moves per trial (``round(duration / control_period)``, as in the simulation)."""
         return max(1, round(self.duration / self.control_period))
 
+    @property
+    def travel_feed(self) -> float:
+        """Feed to each trial's start pose, m/s."""
+        return self.stage.travel_feed
+
+    @property
+    def position_tolerance(self) -> float:
+        """Largest accepted distance between target and reported position, m."""
+        return self.stage.position_tolerance
+
+    @property
+    def yaw_tolerance(self) -> float:
+        """Largest accepted yaw difference between target and reported pose, rad."""
+        return self.stage.yaw_tolerance
+
+    @property
+    def home_on_start(self) -> bool:
+        """Run the homing cycle before the first trial."""
+        return self.stage.home_on_start
+
+    @property
+    def relay_timeout(self) -> float:
+        """Deadline of a relay command, s."""
+        return self.watchdog.relay
+
+    @property
+    def acquire_margin(self) -> float:
+        """Deadline of an acquisition beyond its duration, s."""
+        return self.watchdog.acquire_margin
+
+    @property
+    def move_factor(self) -> float:
+        """A move's deadline as a multiple of its planned time."""
+        return self.watchdog.move_factor
+
+    @property
+    def move_margin(self) -> float:
+        """Seconds added to a move's deadline."""
+        return self.watchdog.move_margin
+
+    @property
+    def stop_timeout(self) -> float:
+        """Deadline of the feed hold and of the motor cut-off, s."""
+        return self.watchdog.stop
+
+    @property
+    def home_timeout(self) -> float:
+        """Deadline of homing, s."""
+        return self.watchdog.home
+
 
 @dataclass
 class Devices:
-    """The rig's devices and its clock."""
+    """The rig's devices and its clock.
+
+    Parameters
+    ----------
+    daq : Daq
+        The acquisition device.
+    stage : Stage
+        The gantry.
+    relay : Relay
+        The motor relay.
+    clock : Clock
+        The clock the devices and the sequence share.
+    """
 
     daq: Daq
     stage: Stage
@@ -133,11 +237,13 @@ class Devices:
     clock: Clock
 
     def describe(self) -> dict:
+        """Each device's description and the kind of clock, for the run log."""
         return {"daq": self.daq.describe(), "stage": self.stage.describe(),
                 "relay": self.relay.describe(),
                 "clock": "simulated" if self.clock.simulated else "real"}
 
     def close(self) -> None:
+        """Close the DAQ, the stage and the relay, ignoring errors in closing."""
         for device in (self.daq, self.stage, self.relay):
             try:
                 device.close()

@@ -25,7 +25,17 @@ QUALITY_FLAGS = ("clipped", "residual", "frequency")
 
 @dataclass(frozen=True)
 class Quality:
-    """Per-channel quality flags of one reading (boolean arrays, shape ``(..., m)``)."""
+    """Per-channel quality flags of one reading (boolean arrays, shape ``(..., m)``).
+
+    Parameters
+    ----------
+    clipped : ndarray of bool, shape ``(..., m)``
+        The input reached the acquisition range's rails.
+    residual : ndarray of bool, shape ``(..., m)``
+        The sine fit's residual is too large for the noise expected.
+    frequency : ndarray of bool, shape ``(..., m)``
+        The fitted frequency is off the drive frequency.
+    """
 
     clipped: np.ndarray
     residual: np.ndarray
@@ -48,7 +58,7 @@ class Quality:
 class Reading:
     """One processed reading: the fit per channel, its flags, and (with a calibration) Φ.
 
-    Attributes
+    Parameters
     ----------
     rms : ndarray, shape ``(..., m)``, V
         RMS of the zero-mean fitted sine per channel, ``V_pert`` (filter gain divided out when
@@ -56,6 +66,7 @@ class Reading:
     fit : SineFit
         The underlying fit (amplitudes compensated like ``rms``).
     quality : Quality
+        The reading's quality flags.
     image : ndarray, shape ``(..., m)``, V, or None
         ``Φ = V_pert − V_nom`` when processed with a calibration.
     """
@@ -103,7 +114,20 @@ class Calibration:
 
     @classmethod
     def from_readings(cls, rms: np.ndarray, metadata: dict | None = None) -> Calibration:
-        """Average RMS values of several readings, shape ``(R, m)``."""
+        """Average RMS values of several readings, shape ``(R, m)``.
+
+        Parameters
+        ----------
+        rms : array_like, shape ``(R, m)``
+            RMS per reading and channel, V.
+        metadata : dict, optional
+            What the readings depend on; ``channels`` is filled in if missing.
+
+        Returns
+        -------
+        Calibration
+            Mean and (``ddof=1``) standard deviation over the ``R`` readings.
+        """
         values = as_finite_array("rms", rms)
         if values.ndim != 2:
             raise ParameterError("rms", values.shape, "must have shape (readings, m)")
@@ -118,7 +142,23 @@ class Calibration:
         return self.nominal.shape[0]
 
     def image(self, rms: np.ndarray) -> np.ndarray:
-        """``Φ = V_pert − V_nom`` for RMS values of shape ``(..., m)``, V."""
+        """``Φ = V_pert − V_nom`` for RMS values of shape ``(..., m)``, V.
+
+        Parameters
+        ----------
+        rms : array_like, shape ``(..., m)``
+            Perturbed receptor RMS values ``V_pert``, V.
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            The image, V.
+
+        Raises
+        ------
+        CalibrationError
+            If the number of channels differs from the calibration's.
+        """
         rms = np.asarray(rms, dtype=float)
         if rms.shape[-1:] != (self.channels,):
             raise CalibrationError(
@@ -130,7 +170,18 @@ class Calibration:
         return rms - self.nominal
 
     def check_matches(self, expected: dict, source: str = "calibration") -> None:
-        """Raise :class:`CalibrationError` if a :attr:`MATCHED` key disagrees with ``expected``."""
+        """Raise :class:`CalibrationError` if a :attr:`MATCHED` key disagrees with ``expected``.
+
+        Keys missing on either side are not compared; numbers are compared to a relative
+        tolerance of 1e-9.
+
+        Parameters
+        ----------
+        expected : dict
+            The settings of the chain that is to use the calibration.
+        source : str, default "calibration"
+            What the calibration is (a file name), for the error message.
+        """
         wrong = []
         for key in self.MATCHED:
             if key in expected and key in self.metadata:
@@ -159,7 +210,20 @@ class Calibration:
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "calibration") -> Calibration:
-        """Validate the form written by :meth:`to_dict`."""
+        """Validate the form written by :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            The JSON-ready form.
+        source : str, default "calibration"
+            Where it came from, for error messages.
+
+        Returns
+        -------
+        Calibration
+            The calibration.
+        """
         if not isinstance(data, dict) or data.get("format") != "electrolocation-calibration/1":
             raise CalibrationError(
                 f"{source} is not an electrolocation calibration (format "

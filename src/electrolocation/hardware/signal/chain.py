@@ -41,7 +41,7 @@ class SignalChain:
         Filter time constants dropped at the start of each record.
     fit : {"three", "four"}, default "three"
         Three-parameter fit at ``drive_frequency`` (the least-squares optimum when the drive
-        is known, PHYSICS.md §7) or four-parameter fit started there (also checks the
+        is known, docs/physics.md) or four-parameter fit started there (also checks the
         frequency; about twice the cost).
     time_offsets : array_like, shape ``(m,)``, optional
         Per-channel sampling delays of a multiplexed board, s.
@@ -111,6 +111,11 @@ class SignalChain:
         return self.samples - self._skip
 
     @property
+    def skipped(self) -> int:
+        """Samples per channel dropped before the fit (the filter's transient)."""
+        return self._skip
+
+    @property
     def lsb(self) -> float:
         """One ADC step, V."""
         lo, hi = self.input_range
@@ -137,7 +142,23 @@ class SignalChain:
         return x
 
     def measure(self, samples: np.ndarray) -> Reading:
-        """Filter and fit one reading (or a batch), shape ``(..., m, N)``; no image yet."""
+        """Filter and fit one reading (or a batch), shape ``(..., m, N)``; no image yet.
+
+        Parameters
+        ----------
+        samples : array_like, shape ``(..., m, N)``
+            Raw samples per channel, V (``N`` is the chain's ``samples``).
+
+        Returns
+        -------
+        Reading
+            RMS, fit and quality flags per channel, shape ``(..., m)``; ``image`` is None.
+
+        Raises
+        ------
+        ParameterError
+            If the shape is wrong or a sample is not finite.
+        """
         x = self._check(samples)
         lo, hi = self.input_range
         margin = 1.5 * self.lsb
@@ -190,6 +211,19 @@ class SignalChain:
         )
 
     def process(self, samples: np.ndarray, calibration: Calibration) -> Reading:
-        """:meth:`measure`, then the image ``Φ = V_pert − V_nom`` against ``calibration``."""
+        """:meth:`measure`, then the image ``Φ = V_pert − V_nom`` against ``calibration``.
+
+        Parameters
+        ----------
+        samples : array_like, shape ``(..., m, N)``
+            Raw samples per channel, V.
+        calibration : Calibration
+            The nominal receptor values ``V_nom``.
+
+        Returns
+        -------
+        Reading
+            The reading with its ``image``, V, shape ``(..., m)``.
+        """
         reading = self.measure(samples)
         return replace(reading, image=calibration.image(reading.rms))

@@ -22,6 +22,23 @@ def lowpass_coefficients(sample_rate: float, cutoff: float) -> tuple[float, floa
 
     The bilinear transform of ``1 / (1 + s/ω_c)`` with the cut-off pre-warped, so the gain is
     exactly ``1/√2`` at ``cutoff`` (Hz) and 0 at the Nyquist frequency.
+
+    Parameters
+    ----------
+    sample_rate : float
+        Samples per second, Hz.
+    cutoff : float
+        −3 dB frequency, Hz (below the Nyquist frequency).
+
+    Returns
+    -------
+    b0, b1, a1 : float
+        The filter coefficients.
+
+    Raises
+    ------
+    ParameterError
+        If ``cutoff`` is not below ``sample_rate / 2``.
     """
     sample_rate = check_positive("sample_rate", sample_rate)
     cutoff = check_positive("cutoff", cutoff)
@@ -34,14 +51,44 @@ def lowpass_coefficients(sample_rate: float, cutoff: float) -> tuple[float, floa
 
 def lowpass_response(frequency: np.ndarray | float, sample_rate: float,
                      cutoff: float) -> np.ndarray:
-    """Complex frequency response of :func:`lowpass` at ``frequency`` (Hz), any shape."""
+    """Complex frequency response of :func:`lowpass` at ``frequency`` (Hz), any shape.
+
+    Parameters
+    ----------
+    frequency : array_like or float
+        Frequencies, Hz, any shape.
+    sample_rate : float
+        Samples per second, Hz.
+    cutoff : float
+        −3 dB frequency, Hz.
+
+    Returns
+    -------
+    ndarray of complex, shape of ``frequency``
+        The response (gain and phase).
+    """
     b0, b1, a1 = lowpass_coefficients(sample_rate, cutoff)
     z = np.exp(-2j * np.pi * np.asarray(frequency, dtype=float) / sample_rate)
     return (b0 + b1 * z) / (1.0 + a1 * z)
 
 
 def settling_samples(sample_rate: float, cutoff: float, time_constants: float = 5.0) -> int:
-    """Samples spanning ``time_constants`` filter time constants ``1/(2π f_c)`` (rounded up)."""
+    """Samples spanning ``time_constants`` filter time constants ``1/(2π f_c)`` (rounded up).
+
+    Parameters
+    ----------
+    sample_rate : float
+        Samples per second, Hz.
+    cutoff : float
+        −3 dB frequency ``f_c``, Hz.
+    time_constants : float, default 5
+        How many time constants (≥ 0).
+
+    Returns
+    -------
+    int
+        Number of samples.
+    """
     time_constants = check_nonnegative("time_constants", time_constants)
     tau = 1.0 / (2.0 * np.pi * check_positive("cutoff", cutoff))
     return math.ceil(time_constants * tau * check_positive("sample_rate", sample_rate) - 1e-9)

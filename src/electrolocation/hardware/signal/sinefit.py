@@ -24,7 +24,7 @@ class SineFit:
 
     All attributes have the batch shape of the samples (the time axis removed).
 
-    Attributes
+    Parameters
     ----------
     amplitude : ndarray, V
         Peak amplitude ``A ≥ 0``.
@@ -33,6 +33,7 @@ class SineFit:
     offset : ndarray, V
         The DC term ``c`` (dropped by the chain).
     frequency : ndarray, Hz
+        The frequency ``f`` (the drive frequency for the three-parameter fit).
     rms : ndarray, V
         RMS of the zero-mean fitted sine, ``A/√2``.
     residual_rms : ndarray, V
@@ -54,7 +55,20 @@ class SineFit:
     iterations: int = 0
 
     def evaluate(self, times: np.ndarray, *, offset: bool = True) -> np.ndarray:
-        """The fitted sines at ``times`` (s), shape ``(..., T)`` against batch ``(...)``."""
+        """The fitted sines at ``times`` (s), shape ``(..., T)`` against batch ``(...)``.
+
+        Parameters
+        ----------
+        times : array_like, shape ``(T,)``
+            Times, s, from the origin of :attr:`phase`.
+        offset : bool, default True
+            Include the DC term ``c``.
+
+        Returns
+        -------
+        ndarray, shape ``(..., T)``
+            The fitted sines, V.
+        """
         times = np.asarray(times, dtype=float)
         phase = 2.0 * np.pi * self.frequency[..., None] * times + self.phase[..., None]
         value = self.amplitude[..., None] * np.cos(phase)
@@ -219,6 +233,23 @@ def amplitude_crb(amplitude: float, noise_std: float, samples: int, sample_rate:
     from the exact Fisher information of the ``samples`` samples (parameters A, φ, c, and f
     unless ``known_frequency``). For many samples over whole cycles it tends to
     ``noise_std · √(2/N)``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Peak amplitude ``A``, V.
+    noise_std : float
+        Standard deviation of the white noise, V (> 0).
+    samples : int
+        Number of samples ``N`` (≥ 4).
+    sample_rate : float
+        Samples per second, Hz.
+    frequency : float
+        Sine frequency ``f``, Hz.
+    phase : float, default 0
+        Phase ``φ`` at the first sample, rad.
+    known_frequency : bool, default True
+        Whether ``f`` is known (three-parameter fit) or estimated too (four-parameter fit).
 
     Returns
     -------

@@ -37,8 +37,23 @@ class Stage(Protocol):
     def move_to(self, x: float, y: float, yaw: float, feed: float) -> None:
         """Move to ``(x, y, yaw)`` with the XY path at ``feed`` m/s; returns idle at the target.
 
-        Raises StageError/StageAlarm (controller), TargetNotReachedError (stopped elsewhere),
-        LinkLostError (link gone).
+        Parameters
+        ----------
+        x, y : float
+            Target position in work coordinates, m.
+        yaw : float
+            Target yaw of the sensor shank, rad (not wrapped).
+        feed : float
+            Speed along the XY path, m/s (> 0).
+
+        Raises
+        ------
+        StageError, StageAlarm
+            The controller refused the move or raised an alarm.
+        TargetNotReachedError
+            The stage stopped somewhere other than the target.
+        LinkLostError
+            The link to the controller is gone.
         """
         ...
 
@@ -64,6 +79,28 @@ class Stage(Protocol):
 
 
 def check_move(x: float, y: float, yaw: float, feed: float) -> tuple[np.ndarray, float]:
-    """Validate a move's target (finite) and feed (> 0); returns ``([x, y, yaw], feed)``."""
+    """Validate a move's target (finite) and feed (> 0).
+
+    Parameters
+    ----------
+    x, y : float
+        Target position, m.
+    yaw : float
+        Target yaw, rad.
+    feed : float
+        XY path speed, m/s.
+
+    Returns
+    -------
+    target : ndarray, shape ``(3,)``
+        ``[x, y, yaw]`` (m, m, rad).
+    feed : float
+        The feed, m/s.
+
+    Raises
+    ------
+    ValueError
+        If the target is not finite or the feed is not positive.
+    """
     target = as_finite_array("target", [x, y, yaw])
     return target, check_positive("feed", feed)

@@ -47,18 +47,27 @@ class LinuxCncStage:
     Parameters
     ----------
     yaw_axis : str, default "A"
+        The axis letter carrying the yaw; ``"auto"`` (the rig configuration's default,
+        shared with GRBL) means ``A``.
     poll_interval : float, default 0.02
         Seconds between status polls.
     position_tolerance : float, default 1e-4
-        m.
+        Largest XY distance from the target accepted at the end of a move, m.
     yaw_tolerance : float, default 1e-3
-        rad.
+        Largest yaw error accepted at the end of a move, rad.
     max_yaw_rate : float, default π/2
-        rad/s, to time rotations.
+        Yaw rate used to time rotations, rad/s.
     timeout_factor, timeout_margin : float, default 3, 2
         A move must finish within ``factor × planned duration + margin`` s.
     module : module, optional
         The ``linuxcnc`` module (default: imported).
+
+    Raises
+    ------
+    DriverMissingError
+        If the ``linuxcnc`` module cannot be imported.
+    StageError
+        If LinuxCNC is not powered on (E-stop or machine off).
     """
 
     def __init__(self, *, yaw_axis: str = "A", poll_interval: float = 0.02,
@@ -66,7 +75,7 @@ class LinuxCncStage:
                  max_yaw_rate: float = math.pi / 2, timeout_factor: float = 3.0,
                  timeout_margin: float = 2.0, module: Any = None) -> None:
         lc = module if module is not None else _import_linuxcnc()
-        yaw_axis = yaw_axis.upper()
+        yaw_axis = "A" if yaw_axis.lower() == "auto" else yaw_axis.upper()
         if yaw_axis not in _AXES or yaw_axis in "XY":
             raise ParameterError("yaw_axis", yaw_axis, "must be one of Z A B C U V W")
         self._lc = lc
@@ -97,6 +106,10 @@ class LinuxCncStage:
             logger.info("stage: LinuxCNC message: %s", text)
 
     def position(self) -> np.ndarray:
+        """Current position in work coordinates ``[x, y, yaw]`` (m, m, rad), shape ``(3,)``.
+
+        The machine position less the G5x and G92 offsets; the yaw axis is read in degrees.
+        """
         self._stat.poll()
         actual = np.asarray(self._stat.actual_position, dtype=float)
         offset = np.asarray(self._stat.g5x_offset, dtype=float) + np.asarray(
@@ -108,6 +121,7 @@ class LinuxCncStage:
                          math.radians(work[iyaw])])
 
     def state(self) -> str:
+        """``"Idle"`` when the interpreter is idle, else ``"Run"``."""
         self._stat.poll()
         return "Idle" if self._stat.interp_state == self._lc.INTERP_IDLE else "Run"
 
@@ -128,6 +142,7 @@ class LinuxCncStage:
             time.sleep(self.poll_interval)
 
     def home(self) -> None:
+        """Home all axes (manual mode), waiting up to 120 s."""
         self._command.mode(self._lc.MODE_MANUAL)
         self._command.wait_complete()
         self._command.home(-1)
@@ -135,6 +150,24 @@ class LinuxCncStage:
         self._raise_errors()
 
     def move_to(self, x: float, y: float, yaw: float, feed: float) -> None:
+        """Move to ``(x, y, yaw)`` with one inverse-time MDI block and wait until in position.
+
+        Parameters
+        ----------
+        x, y : float
+            Target position in work coordinates, m.
+        yaw : float
+            Target yaw, rad (not wrapped).
+        feed : float
+            XY path speed, m/s (> 0); the yaw axis is timed at ``max_yaw_rate``.
+
+        Raises
+        ------
+        StageError
+            LinuxCNC reported an operator or NML error.
+        TargetNotReachedError
+            The move did not finish in time, or ended outside the tolerances.
+        """
         target, feed = check_move(x, y, yaw, feed)
         current = self.position()
         duration = max(float(np.hypot(*(target[:2] - current[:2]))) / feed,
@@ -155,7 +188,9 @@ class LinuxCncStage:
         self._lc.command().abort()
 
     def describe(self) -> dict:
+        """The driver and yaw axis, for the run log."""
         return {"driver": "linuxcnc", "yaw_axis": self.yaw_axis}
 
     def close(self) -> None:
+        """Nothing to release (LinuxCNC keeps running); logs the close."""
         logger.info("stage: LinuxCNC adapter closed")

@@ -29,7 +29,25 @@ logger = logging.getLogger(__name__)
 
 
 def trapezoid_time(distance: float, speed: float, acceleration: float) -> float:
-    """Time (s) to travel ``distance`` from rest to rest at ``speed`` and ``acceleration``."""
+    """Time (s) to travel ``distance`` from rest to rest at ``speed`` and ``acceleration``.
+
+    A trapezoidal velocity profile, or a triangular one when ``distance`` is too short to reach
+    ``speed``.
+
+    Parameters
+    ----------
+    distance : float
+        Distance to travel (its sign is ignored), m or rad.
+    speed : float
+        Cruise speed, m/s or rad/s (> 0).
+    acceleration : float
+        Acceleration and deceleration, m/s² or rad/s² (> 0).
+
+    Returns
+    -------
+    float
+        Duration of the move, s.
+    """
     distance = abs(distance)
     if distance == 0.0:
         return 0.0
@@ -44,6 +62,7 @@ class SimulatedStage:
     Parameters
     ----------
     clock : Clock
+        The clock that move durations are spent on.
     start : array_like, shape ``(3,)``, default origin
         Initial (and home) position (m, m, rad).
     max_speed : float, default 0.2
@@ -53,13 +72,13 @@ class SimulatedStage:
     max_yaw_rate : float, default π/2
         Fastest yaw rate, rad/s (90°/s, §5.1.2).
     yaw_acceleration : float, default 2π
-        rad/s².
+        Yaw acceleration, rad/s².
     travel : ((float, float), (float, float)), optional
         Soft limits of X and Y, m; default unlimited.
     resolution : float, default 2.5e-5
         Positioning step, m (0.001 in, §5.1.2).
     yaw_resolution : float, default 1e-4
-        rad.
+        Yaw positioning step, rad.
     latency : float, default 0.02
         Command and status latency per move, s.
     faults : sequence of Fault
@@ -96,7 +115,23 @@ class SimulatedStage:
         return np.round(target / steps) * steps
 
     def move_duration(self, target: np.ndarray, feed: float) -> float:
-        """Modelled duration of a move from the current position to ``target``, s."""
+        """Modelled duration of a move from the current position to ``target``, s.
+
+        The longer of the XY path's and the yaw axis's trapezoid times, plus the latency.
+
+        Parameters
+        ----------
+        target : array_like, shape ``(3,)``
+            Target ``[x, y, yaw]`` (m, m, rad).
+        feed : float
+            Requested XY feed, m/s (clamped to ``max_speed``; the yaw axis always runs at
+            ``max_yaw_rate``).
+
+        Returns
+        -------
+        float
+            Duration, s.
+        """
         delta = np.asarray(target, dtype=float) - self._position
         speed = min(feed, self.max_speed)
         linear = trapezoid_time(float(np.hypot(delta[0], delta[1])), speed, self.acceleration)
@@ -104,6 +139,7 @@ class SimulatedStage:
         return max(linear, rotary) + self.latency
 
     def home(self) -> None:
+        """Return to the start position at full speed; clears an alarm or a feed hold."""
         logger.info("stage(sim): homing")
         self._check_link()
         duration = self.move_duration(self._home, self.max_speed)
@@ -118,6 +154,28 @@ class SimulatedStage:
                                 check="the USB/serial cable to the motion controller")
 
     def move_to(self, x: float, y: float, yaw: float, feed: float) -> None:
+        """Move to ``(x, y, yaw)``, spending the modelled duration on the clock.
+
+        Parameters
+        ----------
+        x, y : float
+            Target position, m.
+        yaw : float
+            Target yaw, rad (not wrapped).
+        feed : float
+            XY path speed, m/s (> 0; clamped to ``max_speed``).
+
+        Raises
+        ------
+        StageError
+            In alarm or feed hold, or for an injected ``error`` fault.
+        StageAlarm
+            For a target outside ``travel`` (position kept) or an injected ``alarm`` fault.
+        TargetNotReachedError
+            For an injected ``stall`` fault (the stage stops 60 % of the way).
+        LinkLostError
+            Once the link is lost.
+        """
         target, feed = check_move(x, y, yaw, feed)
         fault = self._faults.next()
         logger.debug("stage(sim): move to %s at %g m/s", target, feed)
@@ -169,6 +227,7 @@ class SimulatedStage:
         self.moves += 1
 
     def position(self) -> np.ndarray:
+        """Current position ``[x, y, yaw]`` (m, m, rad), shape ``(3,)``."""
         self._check_link()
         with self._lock:
             return self._position.copy()
@@ -179,6 +238,7 @@ class SimulatedStage:
             return self._position.copy()
 
     def stop(self) -> None:
+        """Feed hold: enter ``Hold`` (unless in alarm), keeping the position."""
         logger.info("stage(sim): feed hold")
         self._check_link()  # a feed hold cannot reach a controller whose link is gone
         with self._lock:
@@ -187,18 +247,22 @@ class SimulatedStage:
                 self._state = StageState.HOLD
 
     def resume(self) -> None:
+        """Leave a feed hold (``~``): back to ``Idle``."""
         with self._lock:
             if self._state == StageState.HOLD:
                 self._state = StageState.IDLE
 
     def state(self) -> str:
+        """The machine state (see :class:`StageState`)."""
         self._check_link()
         return self._state
 
     def describe(self) -> dict:
+        """The driver and its limits, for the run log."""
         return {"driver": "simulated", "max_speed": self.max_speed,
                 "acceleration": self.acceleration, "max_yaw_rate": self.max_yaw_rate,
                 "resolution": self.resolution}
 
     def close(self) -> None:
+        """Release any move held by an injected ``hang`` fault."""
         self._release.set()

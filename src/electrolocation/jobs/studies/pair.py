@@ -5,11 +5,11 @@ a fixed lateral distance with ``θ = 0``; :func:`pair_study` compares the image 
 the sum of the two single-cylinder images (each solved alone), for a conductor–insulator pair
 and for same-material pairs (:data:`PAIRS`), at several gaps (:data:`GAPS`), and reads both
 through the conducting-tunnel estimator
-(:func:`~electrolocation.studies.mixed.conducting_design_estimator`). It tests the text's claim
+(:func:`~electrolocation.jobs.studies.mixed.conducting_design_estimator`). It tests the text's claim
 that a conductor and an insulator side by side give an image "smaller in magnitude and wider"
 than either alone (§4.3.2.3, §5.5.2.3).
 
-Part of the mixed-materials study (:mod:`electrolocation.studies.mixed`,
+Part of the mixed-materials study (:mod:`electrolocation.jobs.studies.mixed`,
 ``docs/mixed-materials.md``). Lengths in metres, images in volts.
 """
 
@@ -21,14 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_finite_array, check_int_at_least, check_positive
-from ..errors import GeometryError, ParameterError
-from ..field.bem import BemModel
-from ..geometry import Pose
-from ..materials import Material
-from ..scene.builders import circle
-from ..scene.scene import Scene
-from ..sensor import RingSensor
+from ..._validation import as_finite_array, check_int_at_least, check_positive
+from ...errors import GeometryError, ParameterError
+from ...field.bem import BemModel
+from ...geometry import Pose
+from ...materials import Material
+from ...scene.builders import circle
+from ...scene.scene import Scene
+from ...sensor import RingSensor
 from ._common import (
     FREQUENCY,
     WATER,
@@ -51,10 +51,27 @@ def pair_scene(
     materials: Sequence[str | Material | None], *, gap: float, radius: float = 0.0375,
     lateral_distance: float = 0.08,
 ) -> Scene:
-    """Two cylinders of ``radius`` at ``y = lateral_distance``, centres at ``x = ∓(radius +
-    gap/2)`` (first at x < 0); a ``None`` material leaves that cylinder out.
+    """Two cylinders of ``radius`` at ``y = lateral_distance``, side by side along x.
 
-    Materials are :data:`~electrolocation.materials.PRESETS` names or :class:`Material`.
+    Their centres are at ``x = ∓(radius + gap/2)`` (first at x < 0); a ``None`` material leaves
+    that cylinder out. Materials are :data:`~electrolocation.materials.PRESETS` names or
+    :class:`Material`.
+
+    Parameters
+    ----------
+    materials : sequence of (str, Material or None), length 2
+        The first (x < 0) and second (x > 0) cylinder's material; None leaves it out.
+    gap : float
+        Gap between the cylinders' surfaces, m.
+    radius : float, default 0.0375
+        Cylinder radius, m.
+    lateral_distance : float, default 0.08
+        y of the cylinders' centres, m.
+
+    Returns
+    -------
+    Scene
+        The cylinders in water at the study's frequency.
     """
     gap = check_positive("gap", gap)
     radius = check_positive("radius", radius)
@@ -79,8 +96,10 @@ def _peak_to_peak(images: np.ndarray) -> np.ndarray:
 
 
 def _half_width(x: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Full width (m) of the region where ``values`` exceed half their maximum, ``(..., P) ->
-    (...)``, with linear interpolation at both ends."""
+    """Full width (m) of the region where ``values`` exceed half their maximum.
+
+    ``(..., P) -> (...)``, with linear interpolation at both ends.
+    """
     values = np.asarray(values, dtype=float)
     flat = values.reshape(-1, values.shape[-1])
     widths = np.full(flat.shape[0], np.nan)
@@ -109,6 +128,35 @@ class PairStudy:
     Shapes: ``K`` material pairs (:data:`PAIRS`), ``G`` gaps, ``P`` poses along the pass,
     ``m`` receptors. The sensor passes along ``y = 0`` with ``θ = 0``; the cylinders' centres are
     at ``y = lateral_distance`` (on the sensor's left, so a conductor alone gives ``ŷ > 0``).
+
+    Parameters
+    ----------
+    pairs : tuple of (str, str), length ``K``
+        Material names of each pair (first at x < 0).
+    gaps : ndarray, shape ``(G,)``
+        Gaps between the cylinders' surfaces, m.
+    x : ndarray, shape ``(P,)``
+        Sensor x along the pass, m.
+    radius : float
+        Cylinder radius, m.
+    lateral_distance : float
+        y of the cylinders' centres, m.
+    sensor_radius : float
+        Ring radius of the sensor, m.
+    panel_size : float
+        Largest boundary panel of the BEM, m.
+    pair_images : ndarray, shape ``(K, G, P, m)``
+        Images of the pairs, V.
+    single_images : ndarray, shape ``(K, G, 2, P, m)``
+        Images of each member alone at its place, V.
+    pair_estimate : ndarray, shape ``(K, G, P, 2)``
+        ``(ŷ, θ̂)`` of the pairs' images (m, rad).
+    single_estimate : ndarray, shape ``(K, G, 2, P, 2)``
+        ``(ŷ, θ̂)`` of each member alone.
+    superposed_estimate : ndarray, shape ``(K, G, P, 2)``
+        ``(ŷ, θ̂)`` of the sum of the single images.
+    seconds : float
+        Wall time, s.
     """
 
     #: Material names of each pair (first at x < 0), length ``K``.
@@ -136,8 +184,10 @@ class PairStudy:
 
     @property
     def amplitude(self) -> np.ndarray:
-        """Amplitude of the pair's image: the largest peak-to-peak across the receptors at one
-        pose of the pass, ``(K, G)``, V."""
+        """Amplitude of the pair's image, ``(K, G)``, V.
+
+        The largest peak-to-peak across the receptors at one pose of the pass.
+        """
         return _peak_to_peak(self.pair_images)
 
     @property
@@ -178,7 +228,23 @@ class PairStudy:
         return _half_width(self.x, self.single_estimate[..., 0])
 
     def index(self, first: str, second: str) -> int:
-        """Position of the pair ``(first, second)`` in :attr:`pairs`."""
+        """Position of the pair ``(first, second)`` in :attr:`pairs`.
+
+        Parameters
+        ----------
+        first, second : str
+            Material names of the pair's first (x < 0) and second cylinder.
+
+        Returns
+        -------
+        int
+            Index ``k`` along the study's first axis.
+
+        Raises
+        ------
+        ParameterError
+            If the pair is not in the study.
+        """
         try:
             return self.pairs.index((first, second))
         except ValueError:
@@ -213,7 +279,7 @@ def pair_study(
     panel_size : float, default 0.0025
         Largest boundary panel (m); at most the closest receptor–cylinder distance.
     progress : bool or callable, optional
-        As for :func:`~electrolocation.studies.offset.offset_sweep`.
+        As for :func:`~electrolocation.jobs.studies.offset.offset_sweep`.
 
     Raises
     ------

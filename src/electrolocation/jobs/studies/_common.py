@@ -1,9 +1,9 @@
-"""Helpers shared by the mixed-materials studies (:mod:`electrolocation.studies.mixed`).
+"""Helpers shared by the mixed-materials studies (:mod:`electrolocation.jobs.studies.mixed`).
 
 The medium and source frequency of every scene, the conducting-tunnel design of the estimator
 used unchanged on the mixed environments, material look-up, and progress reporting. Private to
-:mod:`electrolocation.studies`: the public names are re-exported by
-:mod:`~electrolocation.studies.mixed`.
+:mod:`electrolocation.jobs.studies`: the public names are re-exported by
+:mod:`~electrolocation.jobs.studies.mixed`.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import sys
 import time
 from collections.abc import Callable
 
-from .._validation import check_choice, check_positive
-from ..errors import ParameterError
-from ..field.analytic import Tunnel
-from ..materials import PRESETS, Material
-from ..sensor import RingSensor
-from ..wfi import Estimator, design
+from ..._validation import check_choice, check_positive
+from ...errors import ParameterError
+from ...field.analytic import Tunnel
+from ...materials import PRESETS, Material
+from ...sensor import RingSensor
+from ...wfi import Estimator, design
 
 __all__ = [
     "FREQUENCY",
@@ -41,6 +41,21 @@ def progress_reporter(progress: bool | Progress | None) -> Progress:
 
     ``True`` prints each line to stderr with the time since this call; ``None`` or ``False``
     discards the lines; a callable is returned as is.
+
+    Parameters
+    ----------
+    progress : bool or callable or None
+        The argument as given.
+
+    Returns
+    -------
+    callable
+        Takes one line of text.
+
+    Raises
+    ------
+    ParameterError
+        If ``progress`` is neither a bool, None nor a callable.
     """
     if progress is True:
         start = time.perf_counter()
@@ -58,16 +73,42 @@ def progress_reporter(progress: bool | Progress | None) -> Progress:
 
 
 def conducting_design_estimator(sensor: RingSensor, half_width: float) -> Estimator:
-    """The §3.6.2 estimator (absolute images, ``sin γ`` / ``sin 4γ``) designed at the centre
-    of the analytic conducting tunnel of ``half_width`` (m), as the text did for mixed tunnels.
+    """The §3.6.2 estimator designed on the analytic conducting tunnel of ``half_width``.
+
+    The absolute-image strategy (``sin γ`` / ``sin 4γ``) designed at the tunnel's centre, as the
+    text did for mixed tunnels.
+
+    Parameters
+    ----------
+    sensor : RingSensor
+        The sensor.
+    half_width : float
+        Half-width of the conducting tunnel, m.
+
+    Returns
+    -------
+    Estimator
+        The ``"mixed"`` estimator of the design.
     """
     tunnel = Tunnel(half_width=check_positive("half_width", half_width), medium=WATER)
     return design(tunnel, sensor, rectify=True).estimator("mixed")
 
 
 def preset_material(parameter: str, item: str | Material) -> Material:
-    """``item`` itself if a :class:`Material`, else the preset of that name (``parameter``
-    names the argument in the error for an unknown name)."""
+    """``item`` itself if a :class:`Material`, else the preset of that name.
+
+    Parameters
+    ----------
+    parameter : str
+        The argument's name, for the error on an unknown name.
+    item : str or Material
+        A :data:`~electrolocation.materials.PRESETS` name or a material.
+
+    Returns
+    -------
+    Material
+        The material.
+    """
     if isinstance(item, Material):
         return item
     return PRESETS[check_choice(parameter, str(item), PRESETS)]

@@ -29,18 +29,19 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..._validation import as_finite_array, check_positive
+from ...control.feedback import Gains, StaticFeedback
 from ...errors import GeometryError, ParameterError
 from ...field.base import FieldModel
 from ...geometry import Pose, as_pose
-from ...navigate.engine import ClosedLoop, Trajectories
-from ...navigate.metrics import trajectory_metrics
+from ...navigate import ClosedLoop, Trajectories
 from ...navigate.reference import LineReference
+from ...results.metrics import trajectory_metrics
 from ...sensor import RingSensor
 from ...vehicle import Unicycle
 from ...wfi import design
-from ..feedback import Gains, StaticFeedback
 from .family import DesignedC, check_half_widths
 
 __all__ = ["INITIAL_CONDITIONS", "OUTCOMES", "TunnelRow", "WidthSimulation", "simulate_widths"]
@@ -80,7 +81,18 @@ class TunnelRow:
         object.__setattr__(self, "spacing", check_positive("spacing", self.spacing))
 
     def origin(self, band: int | np.ndarray) -> np.ndarray:
-        """x of the centre of band(s), m."""
+        """The x of the centre of band(s), m.
+
+        Parameters
+        ----------
+        band : int or ndarray of int
+            Band index(es) ``g``.
+
+        Returns
+        -------
+        ndarray, shape of ``band``
+            ``g · spacing``, m.
+        """
         return np.asarray(band) * self.spacing
 
     def _split(self, poses: Pose | np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
@@ -94,7 +106,27 @@ class TunnelRow:
         return flat, band, pose.shape
 
     def image(self, sensor: RingSensor, poses: Pose | np.ndarray) -> np.ndarray:
-        """Electric image in volts, shape ``(..., m)``."""
+        """Electric image in volts, shape ``(..., m)``.
+
+        Each pose is shifted into its band's tunnel (x less ``g · spacing``).
+
+        Parameters
+        ----------
+        sensor : RingSensor
+            The sensor.
+        poses : Pose or array_like, shape ``(..., 3)``
+            Poses (m, m, rad), each within one band.
+
+        Returns
+        -------
+        ndarray, shape ``(..., m)``
+            Image, V.
+
+        Raises
+        ------
+        GeometryError
+            If a pose lies outside every band.
+        """
         flat, band, shape = self._split(poses)
         out = np.empty((flat.shape[0], sensor.receptors))
         for g in np.unique(band):
@@ -104,7 +136,20 @@ class TunnelRow:
         return out.reshape(*shape, sensor.receptors)
 
     def clearance(self, poses: Pose | np.ndarray, radius: float) -> np.ndarray:
-        """Gap between a disc of ``radius`` (m) and the nearer wall of its tunnel, ``(...)``."""
+        """Gap between a disc of ``radius`` (m) and the nearer wall of its tunnel, ``(...)``.
+
+        Parameters
+        ----------
+        poses : Pose or array_like, shape ``(..., 3)``
+            Poses (m, m, rad), each within one band.
+        radius : float
+            Disc radius, m.
+
+        Returns
+        -------
+        ndarray, shape ``(...)``
+            Clearance, m.
+        """
         flat, band, shape = self._split(poses)
         out = np.empty(flat.shape[0])
         for g in np.unique(band):
@@ -118,9 +163,10 @@ class TunnelRow:
 class WidthSimulation:
     """Closed-loop runs of the nominal design across tunnel widths.
 
-    Attributes
+    Parameters
     ----------
     half_widths : ndarray, shape ``(G,)``, m
+        The tunnel half-widths.
     ratio : ndarray, shape ``(G,)``
         ``Δa/a_m``.
     initial_conditions : ndarray, shape ``(P, 2)``
@@ -135,8 +181,9 @@ class WidthSimulation:
     settling_time : ndarray, shape ``(G, P)``, s
         NaN where not settled.
     min_clearance : ndarray, shape ``(G, P)``, m
+        Smallest clearance along each run.
     duration, control_period : float
-        s.
+        Simulated time per run and the control period, s.
     trajectories : Trajectories
         All runs (poses in the row's frame: x offset by ``g·spacing``).
     """
@@ -169,7 +216,18 @@ class WidthSimulation:
         return self.outcome == "collided"
 
     def fraction(self, outcome: str) -> np.ndarray:
-        """Fraction of runs per width with ``outcome``, shape ``(G,)``."""
+        """Fraction of runs per width with ``outcome``, shape ``(G,)``.
+
+        Parameters
+        ----------
+        outcome : str
+            One of :data:`OUTCOMES`.
+
+        Returns
+        -------
+        ndarray, shape ``(G,)``
+            Fraction of the ``P`` runs at each width, in [0, 1].
+        """
         if outcome not in OUTCOMES:
             raise ParameterError("outcome", outcome, f"must be one of {OUTCOMES}")
         return (self.outcome == outcome).mean(axis=1)
@@ -272,6 +330,7 @@ def simulate_widths(
     speed : float
         U in m/s.
     gains : Gains
+        The feedback gains.
     control_period : float, default 0.05
         s.
     duration : float, default 40
@@ -312,8 +371,10 @@ def simulate_widths(
     loop = ClosedLoop(model=row, sensor=sensor, estimator=estimator,
                       controller=StaticFeedback(gains), vehicle=vehicle,
                       reference=LineReference(), control_period=control_period)
-    runs = loop.simulate(starts, duration, record_images=False, progress=progress,
-                         description="simulating widths")
+    samples = max(1, round(duration / control_period)) + 1
+    with tqdm(total=samples, desc="simulating widths", disable=not progress, delay=2.0,
+              unit="step", leave=False) as bar:
+        runs = loop.simulate(starts, duration, record_images=False, progress=bar.update)
     metrics = trajectory_metrics(runs, lateral_tolerance=lateral_tolerance,
                                  heading_tolerance=heading_tolerance)
     for item, g in zip(metrics, group, strict=True):

@@ -6,14 +6,14 @@ conductor, the lower (``y = −a``) of conductivity ``σ_w = c·σ_water``
 (:func:`mixed_tunnel_scene`). The estimator is the one of the text: the §3.6.2 absolute-image
 strategy (``sin γ``, ``sin 4γ``) designed on the analytic *conducting* tunnel of the same width
 and used unchanged on the mixed one
-(:func:`~electrolocation.studies.mixed.conducting_design_estimator`). The settled lateral offset
-is the root ``y*`` of ``ŷ(y, θ = 0) = 0`` (:func:`settled_offset`): by the front-back symmetry
-of a straight tunnel ``θ̂ = 0`` at ``θ = 0`` for every ``y`` (checked, see
+(:func:`~electrolocation.jobs.studies.mixed.conducting_design_estimator`). The settled lateral
+offset is the root ``y*`` of ``ŷ(y, θ = 0) = 0`` (:func:`settled_offset`): by the
+front-back symmetry of a straight tunnel ``θ̂ = 0`` at ``θ = 0`` for every ``y`` (checked, see
 :attr:`OffsetSweep.heading_residual`), so ``(y*, 0)`` is the steady state of any controller
 that drives both estimates to zero. :func:`offset_sweep` measures ``y*`` against ``c`` for one
 :class:`TunnelGeometry` (:data:`SIMULATION_TUNNEL`, :data:`TANK_TUNNEL`).
 
-Part of the mixed-materials study (:mod:`electrolocation.studies.mixed`,
+Part of the mixed-materials study (:mod:`electrolocation.jobs.studies.mixed`,
 ``docs/mixed-materials.md``). Lengths in metres, headings in radians.
 """
 
@@ -28,18 +28,18 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq
 
-from .._validation import check_int_at_least, check_positive
-from ..errors import GeometryError, ParameterError
-from ..field.analytic import Tunnel
-from ..field.base import FieldModel
-from ..field.bem import BemModel
-from ..field.bem.model import THIN_INSULATOR
-from ..geometry import Pose
-from ..materials import PRESETS, Material
-from ..scene.builders import plates_tunnel
-from ..scene.scene import Scene
-from ..sensor import RingSensor
-from ..wfi import Estimator
+from ..._validation import check_int_at_least, check_positive
+from ...errors import GeometryError, ParameterError
+from ...field.analytic import Tunnel
+from ...field.base import FieldModel
+from ...field.bem import BemModel
+from ...field.bem.model import THIN_INSULATOR
+from ...geometry import Pose
+from ...materials import PRESETS, Material
+from ...scene.builders import plates_tunnel
+from ...scene.scene import Scene
+from ...sensor import RingSensor
+from ...wfi import Estimator
 from ._common import FREQUENCY, WATER, Progress, conducting_design_estimator, progress_reporter
 
 __all__ = [
@@ -144,6 +144,21 @@ def wall_material(contrast: float) -> Material:
 
     ``inf`` gives aluminium (a perfect conductor to the solver); otherwise a material of
     conductivity ``c · σ_water`` (at DC its permittivity does not enter).
+
+    Parameters
+    ----------
+    contrast : float
+        ``c = σ_w / σ_water`` (≥ 0; ``inf`` for a perfect conductor).
+
+    Returns
+    -------
+    Material
+        The wall's material.
+
+    Raises
+    ------
+    ParameterError
+        If ``contrast`` is not a real number ≥ 0.
     """
     c = _check_contrast(contrast)
     if math.isinf(c):
@@ -155,6 +170,18 @@ def mixed_tunnel_scene(geometry: TunnelGeometry, contrast: float) -> Scene:
     """The plates tunnel of ``geometry``: aluminium above (``y = +a``), contrast ``c`` below.
 
     ``c = 1`` leaves only the upper wall (the lower is indistinguishable from the water).
+
+    Parameters
+    ----------
+    geometry : TunnelGeometry
+        The tunnel's half-width, plate length and thickness.
+    contrast : float
+        Contrast ``c = σ_w / σ_water`` of the lower wall (≥ 0, ``inf`` allowed).
+
+    Returns
+    -------
+    Scene
+        The tunnel in water at the study's frequency.
     """
     material = wall_material(contrast)
     scene = plates_tunnel(
@@ -171,7 +198,20 @@ def mixed_tunnel_scene(geometry: TunnelGeometry, contrast: float) -> Scene:
 
 @dataclass(frozen=True)
 class SettledOffset:
-    """Where ``ŷ(y, θ = 0)`` vanishes on the line ``x = 0`` of a straight tunnel."""
+    """Where ``ŷ(y, θ = 0)`` vanishes on the line ``x = 0`` of a straight tunnel.
+
+    Parameters
+    ----------
+    offset : float
+        The settled offset ``y*``, m: the stable root (``∂ŷ/∂y > 0``) nearest the centre; NaN
+        when there is none in the searched range.
+    roots : tuple of float
+        Every root found, m, stable or not, ascending.
+    lateral : ndarray, shape ``(Y,)``
+        Lateral positions of the bracketing grid, m.
+    estimate : ndarray, shape ``(Y, 2)``
+        Estimates ``(ŷ, θ̂)`` on the grid at ``θ = 0`` (m, rad).
+    """
 
     #: The settled offset ``y*`` (m): the stable root (``∂ŷ/∂y > 0``) nearest the centre;
     #: NaN when there is none in the searched range.
@@ -202,13 +242,20 @@ def settled_offset(
     model : FieldModel
         Analytic or BEM model of a straight tunnel along x.
     sensor : RingSensor
+        The sensor.
     estimator : Estimator
+        Images → estimates ``(ŷ, θ̂)``.
     span : float
         Half-range of the search (m); receptors must stay inside the tunnel.
     points : int, default 17
         Poses per batch (≥ 3).
     refinements : int, default 2
         Bracket-refining batches per root (≥ 0).
+
+    Returns
+    -------
+    SettledOffset
+        The settled offset, every root, and the first batch's grid and estimates.
     """
     span = check_positive("span", span)
     points = check_int_at_least("points", points, 3)
@@ -239,8 +286,11 @@ def settled_offset(
 
 def _refine_root(evaluate: Callable[[np.ndarray], np.ndarray], grid: np.ndarray,
                  values: np.ndarray, points: int, refinements: int) -> float:
-    """Shrink the bracket ``grid[[0, 1]]`` (``ŷ`` = ``values``) of a sign change by batches of
-    ``points`` poses, then Brent's method on the PCHIP through the last batch."""
+    """Shrink the bracket of a sign change by batches, then Brent's method on a PCHIP.
+
+    The bracket ``grid[[0, 1]]`` (``ŷ`` = ``values``) is narrowed by batches of ``points`` poses;
+    Brent's method then runs on the PCHIP through the last batch.
+    """
     lower, upper = float(grid[0]), float(grid[1])
     for _ in range(refinements):
         if values[0] == 0.0:
@@ -260,7 +310,31 @@ def _refine_root(evaluate: Callable[[np.ndarray], np.ndarray], grid: np.ndarray,
 
 @dataclass(frozen=True)
 class OffsetSweep:
-    """Settled offset in a mixed tunnel against the lower wall's contrast (one geometry)."""
+    """Settled offset in a mixed tunnel against the lower wall's contrast (one geometry).
+
+    Parameters
+    ----------
+    geometry : TunnelGeometry
+        The tunnel and sensor.
+    contrasts : ndarray, shape ``(C,)``
+        Contrasts ``c = σ_w / σ_water`` of the lower wall.
+    offset : ndarray, shape ``(C,)``
+        Settled offset ``y*``, m (< 0: towards the lower wall); NaN where no stable root.
+    root_count : ndarray, shape ``(C,)``
+        Number of roots of ``ŷ`` in the searched range.
+    lateral : ndarray, shape ``(Y,)``
+        Lateral grid, m.
+    estimate : ndarray, shape ``(C, Y, 2)``
+        ``(ŷ, θ̂)`` on the grid at ``θ = 0`` (m, rad).
+    analytic_offset : float
+        ``y*`` of the analytic mixed tunnel (conductor above, insulator below), m.
+    analytic_conducting_offset : float
+        ``y*`` of the analytic conducting tunnel (0 up to the root tolerance), m.
+    setup_seconds : ndarray, shape ``(C,)``
+        BEM set-up time per contrast, s.
+    seconds : float
+        Wall time of the sweep, s.
+    """
 
     geometry: TunnelGeometry
     #: Contrasts ``c = σ_w / σ_water`` of the lower wall, shape ``(C,)``.
@@ -290,8 +364,10 @@ class OffsetSweep:
 
     @property
     def heading_residual(self) -> np.ndarray:
-        """``max |θ̂|`` over the lateral grid at ``θ = 0`` (rad), shape ``(C,)``; the front-back
-        symmetry makes it zero up to discretisation and design rounding."""
+        """``max |θ̂|`` over the lateral grid at ``θ = 0`` (rad), shape ``(C,)``.
+
+        The front-back symmetry makes it zero up to discretisation and design rounding.
+        """
         return np.max(np.abs(self.estimate[..., 1]), axis=-1)
 
 
@@ -304,6 +380,7 @@ def offset_sweep(
     Parameters
     ----------
     geometry : TunnelGeometry
+        The tunnel and sensor.
     contrasts : sequence of float
         ``c = σ_w / σ_water`` (≥ 0; ``inf`` for a perfect conductor).
     points, refinements : int

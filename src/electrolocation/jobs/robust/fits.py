@@ -52,7 +52,7 @@ _MAD_TO_SIGMA = 0.6745
 class PowerLawFit:
     """A fitted power law ``y = coefficient · x^exponent``.
 
-    Attributes
+    Parameters
     ----------
     coefficient : float
         ``A``, in the units of ``y`` per unit of ``x^exponent``.
@@ -88,7 +88,18 @@ class PowerLawFit:
         return self.coefficient * np.asarray(x, dtype=float) ** self.exponent
 
     def contains_exponent(self, value: float) -> bool:
-        """Whether ``value`` lies within the exponent's confidence bounds."""
+        """Whether ``value`` lies within the exponent's confidence bounds.
+
+        Parameters
+        ----------
+        value : float
+            A candidate exponent.
+
+        Returns
+        -------
+        bool
+            True if ``value`` is within :attr:`exponent_bounds` (inclusive).
+        """
         low, high = self.exponent_bounds
         return bool(low <= value <= high)
 

@@ -59,7 +59,7 @@ _SEPARATED = 0.5
 class MuBound:
     """A D-scaling upper bound of μ.
 
-    Attributes
+    Parameters
     ----------
     value : float
         ``σ_max(D M D⁻¹)`` at the best scaling found (≥ μ).
@@ -212,6 +212,7 @@ def mu_lower_bound(matrix: np.ndarray, *, starts: int = 8, seed: int = 0) -> flo
     Parameters
     ----------
     matrix : array_like, shape ``(n, n)``
+        Complex matrix ``M``.
     starts : int, default 8
         Random starting points.
     seed : int, default 0

@@ -10,7 +10,7 @@ Eq. 3.7 (``ẋ = A x + B u``, ``x = q``) and ``u = K q̂``,
 ``C_e(a) ≈ C_m,e (1 + W_e Δa/a_m)`` with ``W_e`` its power-law exponent, so
 ``ΔC = Σ_e δ_e W_e C_m,e e_i e_jᵀ``. When every row has one perturbed element (true at the
 centre of a tunnel, where b_odd sees only y and b_even only θ) this is ``C = (I + WΔ) C_m``
-with ``W = diag(W_e)``, ``Δ = diag(δ_e)`` — the order PHYSICS.md §6 gives; the text's
+with ``W = diag(W_e)``, ``Δ = diag(δ_e)`` — the order docs/physics.md gives; the text's
 ``C_m(I + WΔ)`` does not conform.
 
 **M–Δ form.** With ``z = L x`` (``L`` the n_e×2 matrix holding ``C_m,e`` in row e, column j_e),
@@ -30,8 +30,8 @@ import numpy as np
 import control
 
 from ..._validation import check_positive
+from ...control.feedback import Gains, StaticFeedback, closed_loop, plant
 from ...errors import ParameterError
-from ..feedback import Gains, StaticFeedback, closed_loop, plant
 from .family import Element
 
 __all__ = [
@@ -44,7 +44,20 @@ __all__ = [
 
 
 def check_nominal_loop(speed: float, gains: Gains) -> np.ndarray:
-    """Poles of the nominal loop (1/s); raise :class:`ParameterError` if any has Re ≥ 0."""
+    """Poles of the nominal loop (1/s); raise :class:`ParameterError` if any has Re ≥ 0.
+
+    Parameters
+    ----------
+    speed : float
+        Forward speed ``U``, m/s (> 0).
+    gains : Gains
+        The feedback gains.
+
+    Returns
+    -------
+    ndarray, shape ``(2,)``
+        The poles, 1/s.
+    """
     if not isinstance(gains, Gains):
         raise ParameterError("gains", gains, "must be a Gains")
     return StaticFeedback(gains).check_stability(check_positive("speed", speed), strict=True)
@@ -107,18 +120,55 @@ class UncertaintyModel:
         return np.linalg.pinv(self.nominal)
 
     def perturbed(self, deltas: np.ndarray | float) -> np.ndarray:
-        """``C_m + R diag(δ) L`` for δ per element (or one δ for all), shape ``(n, 2)``."""
+        """``C_m + R diag(δ) L`` for δ per element (or one δ for all), shape ``(n, 2)``.
+
+        Parameters
+        ----------
+        deltas : array_like, shape ``(n_e,)``, or float
+            Perturbation per element (real or complex), or one for all.
+
+        Returns
+        -------
+        ndarray, shape ``(n, 2)``
+            The perturbed C (real when every δ is real).
+        """
         d = np.broadcast_to(np.asarray(deltas, dtype=complex), (len(self.elements),))
         out = self.nominal + self.right @ (d[:, None] * self.left)
         return out.real if np.all(np.isreal(d)) else out
 
     def estimate_map(self, c: np.ndarray) -> np.ndarray:
-        """``C_m† C``: the static map from the true states to the estimates, shape ``(2, 2)``."""
+        """``C_m† C``: the static map from the true states to the estimates, shape ``(2, 2)``.
+
+        Parameters
+        ----------
+        c : array_like, shape ``(n, 2)``
+            The true C.
+
+        Returns
+        -------
+        ndarray, shape ``(2, 2)``
+            ``E`` with ``q̂ = E q``.
+        """
         return self.pseudo_inverse @ np.asarray(c)
 
 
 def loop_matrix(speed: float, gains: Gains, estimate_map: np.ndarray) -> np.ndarray:
-    """``A + B K E`` for ``q̂ = E q`` (continuous time), shape ``(2, 2)``, 1/s."""
+    """``A + B K E`` for ``q̂ = E q`` (continuous time), shape ``(2, 2)``, 1/s.
+
+    Parameters
+    ----------
+    speed : float
+        Forward speed ``U``, m/s (> 0).
+    gains : Gains
+        The feedback gains ``K``.
+    estimate_map : array_like, shape ``(2, 2)``
+        ``E``, from the true states to the estimates.
+
+    Returns
+    -------
+    ndarray, shape ``(2, 2)``
+        The loop's state matrix, 1/s.
+    """
     system = plant(speed)
     return np.asarray(system.A) + np.asarray(system.B) @ gains.as_array()[None, :] @ estimate_map
 
@@ -130,6 +180,22 @@ def sampled_loop_matrix(
 
     This is how :class:`~electrolocation.navigate.ClosedLoop` runs it: the image is read at the
     start of each period and the turn rate held constant over it.
+
+    Parameters
+    ----------
+    speed : float
+        Forward speed ``U``, m/s (> 0).
+    gains : Gains
+        The feedback gains ``K``.
+    estimate_map : array_like, shape ``(2, 2)``
+        ``E``, from the true states to the estimates (its real part is used).
+    control_period : float
+        Sampling period, s.
+
+    Returns
+    -------
+    ndarray, shape ``(2, 2)``
+        The sampled loop's transition matrix (stable if its spectral radius is < 1).
     """
     discrete = control.c2d(plant(speed), check_positive("control_period", control_period), "zoh")
     return (np.asarray(discrete.A)
@@ -144,7 +210,9 @@ def interconnection(speed: float, gains: Gains, model: UncertaintyModel) -> cont
     speed : float
         U in m/s.
     gains : Gains
+        The feedback gains ``K``.
     model : UncertaintyModel
+        The uncertainty model (``C_m``, ``L``, ``R``).
 
     Returns
     -------

@@ -4,9 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .engine import Trajectories
+from ..navigate.trajectories import Trajectories
 
-__all__ = ["trajectory_metrics"]
+__all__ = [
+    "HEADING_TOLERANCE",
+    "LATERAL_TOLERANCE",
+    "metrics_with_convergence",
+    "trajectory_metrics",
+]
+
+#: A run has converged when its final lateral error is below this, m.
+LATERAL_TOLERANCE = 5e-3
+#: ... and its final heading error below this, rad (2°).
+HEADING_TOLERANCE = float(np.radians(2.0))
 
 
 def trajectory_metrics(
@@ -21,6 +31,7 @@ def trajectory_metrics(
     Parameters
     ----------
     trajectories : Trajectories
+        The runs.
     lateral_tolerance : float, default 5 mm
         Settling band on the lateral error, m.
     heading_tolerance : float, default 2°
@@ -74,3 +85,32 @@ def trajectory_metrics(
         if not collided:
             row["steady_state_offset"] = float(np.nanmean(states[tail, 0]))
     return results
+
+
+def metrics_with_convergence(trajectories: Trajectories) -> list[dict]:
+    """Per-trajectory metrics plus ``converged`` (final errors within the tolerances).
+
+    Parameters
+    ----------
+    trajectories : Trajectories
+        A simulated or rig run.
+
+    Returns
+    -------
+    list of dict
+        One row per trajectory (:func:`trajectory_metrics`), with ``converged`` added: None
+        where there is no steady state to converge to.
+    """
+    rows = trajectory_metrics(
+        trajectories, lateral_tolerance=LATERAL_TOLERANCE, heading_tolerance=HEADING_TOLERANCE
+    )
+    for row in rows:
+        if row["final_lateral_error"] is None:
+            row["converged"] = None  # no steady state to converge to (an obstacle field)
+            continue
+        row["converged"] = bool(
+            not row["collided"]
+            and abs(row["final_lateral_error"]) < LATERAL_TOLERANCE
+            and abs(row["final_heading_error"]) < HEADING_TOLERANCE
+        )
+    return rows

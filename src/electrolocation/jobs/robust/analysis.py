@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._validation import check_positive
+from ...control.feedback import Gains
 from ...errors import ParameterError
-from ..feedback import Gains
 from .family import EQ_3_11, CSource, DesignedC, Element, check_half_widths, significant_elements
 from .fits import MIN_POINTS, PowerLawFit, fit_power_law
 from .margins import (
@@ -62,10 +62,12 @@ ASSUMPTIONS = {
 class ElementFit:
     """The power-law fit of one element of C across widths.
 
-    Attributes
+    Parameters
     ----------
     element : Element
+        The element of C.
     fit : PowerLawFit
+        Its power law ``|C_e(a)| ≈ coefficient · a**exponent``.
     reference : tuple of float or None
         ``(coefficient, exponent)`` of the same element in Eq. 3.11, if it has one.
     """
@@ -83,7 +85,22 @@ class ElementFit:
 def check_widths_for_fit(half_widths: object, minimum: float = 0.0) -> np.ndarray:
     """Half-widths (m) valid for a fit: above ``minimum``, at least :data:`MIN_POINTS` distinct.
 
-    Returns the sorted unique widths, shape ``(N,)``.
+    Parameters
+    ----------
+    half_widths : array_like, shape ``(N,)``
+        Half-widths, m.
+    minimum : float, default 0
+        Each must exceed it, m (the sensor's ring radius).
+
+    Returns
+    -------
+    ndarray, shape ``(N,)``
+        The sorted unique widths, m.
+
+    Raises
+    ------
+    ParameterError
+        If a width is invalid or fewer than :data:`MIN_POINTS` are distinct.
     """
     widths = check_half_widths(half_widths, minimum)
     unique = np.unique(widths)
@@ -145,7 +162,7 @@ def fit_elements(
 class RobustnessReport:
     """Everything :func:`analyse_robustness` computed.
 
-    Attributes
+    Parameters
     ----------
     source, simulation_world : str
         Descriptions of the C(a) source and of the world of the simulations.
@@ -156,6 +173,7 @@ class RobustnessReport:
     speed : float
         U, m/s.
     gains : Gains
+        The nominal feedback gains.
     control_period : float
         s.
     poles : ndarray, shape ``(2,)``
@@ -163,6 +181,7 @@ class RobustnessReport:
     matrices : ndarray, shape ``(N, n, 2)``
         C at each half-width.
     fits : tuple of ElementFit
+        Power-law fit of each significant element.
     model : UncertaintyModel
         C_m at ``a_m`` with the fitted exponents as weights.
     complex_independent, real_repeated, linear_sweep, simulated

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from ...errors import CalibrationError, HardwareError
-from ..config import RigConfig
-from ..watchdog import Watchdog
+from ...hardware.config import RigConfig
+from ...hardware.watchdog import Watchdog
 from .calibrate import load_calibration
 from .rigsetup import set_up
 
@@ -21,6 +21,16 @@ def check_rig(config: RigConfig) -> list[dict]:
 
     Each row: ``{"device", "ok", "detail"}``. Never raises for device faults (they become
     failed rows); configuration and missing-driver errors do raise.
+
+    Parameters
+    ----------
+    config : RigConfig
+        The rig configuration.
+
+    Returns
+    -------
+    list of dict
+        One row per device or check.
     """
     rows: list[dict] = []
     setup = set_up(config, stream="check noise")

@@ -9,13 +9,13 @@ The reference text makes two claims about environments that mix conductors and i
   either alone, which fools the estimator (§4.3.2.3, §5.5.2.3).
 This module runs both and tabulates them (``docs/mixed-materials.md``):
 
-* :mod:`~electrolocation.studies.offset` — **offset against contrast**
-  (:func:`~electrolocation.studies.offset.offset_sweep`): the settled lateral offset ``y*`` of
+* :mod:`~electrolocation.jobs.studies.offset` — **offset against contrast**
+  (:func:`~electrolocation.jobs.studies.offset.offset_sweep`): the settled lateral offset ``y*`` of
   the §3.6.2 controller in a straight tunnel with a perfectly conducting upper wall and a lower
   wall of conductivity ``σ_w = c·σ_water``, the estimator designed on the analytic *conducting*
   tunnel and used unchanged;
-* :mod:`~electrolocation.studies.pair` — **juxtaposed pair**
-  (:func:`~electrolocation.studies.pair.pair_study`): two cylinders side by side, the image of
+* :mod:`~electrolocation.jobs.studies.pair` — **juxtaposed pair**
+  (:func:`~electrolocation.jobs.studies.pair.pair_study`): two cylinders side by side, the image of
   the pair against the sum of the two single-cylinder images, for a conductor–insulator pair
   and for same-material pairs.
 
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ...errors import ParameterError
 from ._common import FREQUENCY, Progress, conducting_design_estimator, progress_reporter
 from .offset import (
     CONTRASTS,
@@ -92,7 +92,19 @@ _QUICK_TUNNELS = (
 
 @dataclass(frozen=True)
 class MixedStudy:
-    """Both parts of the mixed-materials study (``docs/mixed-materials.md``)."""
+    """Both parts of the mixed-materials study (``docs/mixed-materials.md``).
+
+    Parameters
+    ----------
+    offsets : tuple of OffsetSweep
+        Offset against contrast, one sweep per tunnel geometry.
+    pairs : tuple of PairStudy
+        The juxtaposed pairs, one study per lateral distance.
+    quick : bool
+        Whether the quick (coarse) settings were used.
+    seconds : float
+        Wall time of the whole study, s.
+    """
 
     #: Offset against contrast, one sweep per tunnel geometry.
     offsets: tuple[OffsetSweep, ...]

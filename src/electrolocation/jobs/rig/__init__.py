@@ -9,7 +9,12 @@ A rig run writes a results folder, in this order (a crash leaves what was done r
 4. ``state.json`` — how the run ended (``completed``, ``fault`` or ``interrupted``), what the rig
    did about it, the last reported pose; rewritten atomically;
 5. on completion: ``trajectories.nc``, ``summary.json`` (the format of ``electrolocation run``
-   plus ``timing`` and ``rig``), and figures.
+   plus ``timing`` and ``rig``), and figures;
+6. ``manifest.json`` — last, also after a fault or a signal (``meta.status``).
+
+The folder must be new or empty (``--overwrite`` replaces an earlier rig run's files): the log
+is created fresh and never continues another run's. Every file but the log is written
+atomically through :class:`~electrolocation.results.folder.ResultsFolder`.
 
 Modules: :mod:`.rigsetup` (:func:`set_up`: scenario, settings, devices and signal chain from a
 configuration), :mod:`.calibrate` (record, save and load nominal calibrations), :mod:`.run`

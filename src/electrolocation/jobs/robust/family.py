@@ -69,7 +69,7 @@ THESIS_SPEED = 0.1524
 class Element:
     """One element ``C[row, column]`` of C.
 
-    Attributes
+    Parameters
     ----------
     row : int
         Row index (harmonic).
@@ -106,17 +106,61 @@ class CSource:
         return 0.0
 
     def matrix(self, half_width: float) -> np.ndarray:  # pragma: no cover - interface
+        """C at one half-width, shape ``(n, 2)``.
+
+        Parameters
+        ----------
+        half_width : float
+            Tunnel half-width ``a``, m.
+
+        Returns
+        -------
+        ndarray, shape ``(n, 2)``
+            C; rows :attr:`row_names`, columns y and θ.
+        """
         raise NotImplementedError
 
     def matrices(self, half_widths: np.ndarray) -> np.ndarray:
-        """C at each half-width, shape ``(N, n, 2)``."""
+        """C at each half-width, shape ``(N, n, 2)``.
+
+        Parameters
+        ----------
+        half_widths : array_like, shape ``(N,)``
+            Tunnel half-widths, m (each above :attr:`minimum_half_width`).
+
+        Returns
+        -------
+        ndarray, shape ``(N, n, 2)``
+            C at each half-width.
+        """
         widths = check_half_widths(half_widths, self.minimum_half_width)
         return np.stack([self.matrix(a) for a in widths])
 
 
 def check_half_widths(half_widths: object, minimum: float = 0.0,
                       parameter: str = "half_widths") -> np.ndarray:
-    """Validate half-widths (m): finite, positive and above ``minimum``; returns ``(N,)``."""
+    """Validate half-widths (m): finite, positive and above ``minimum``; returns ``(N,)``.
+
+    Parameters
+    ----------
+    half_widths : array_like, scalar or shape ``(N,)``
+        Half-widths, m.
+    minimum : float, default 0
+        Each half-width must exceed it, m (the sensor's ring radius).
+    parameter : str, default "half_widths"
+        The parameter's name, for error messages.
+
+    Returns
+    -------
+    ndarray, shape ``(N,)``
+        The half-widths as floats.
+
+    Raises
+    ------
+    ParameterError
+        If a half-width is not finite, not positive or not above ``minimum``, or the array
+        is not one-dimensional.
+    """
     widths = np.atleast_1d(as_finite_array(parameter, half_widths)).astype(float)
     if widths.ndim != 1:
         raise ParameterError(parameter, widths.tolist(), "must be one-dimensional")
@@ -132,6 +176,18 @@ def check_half_widths(half_widths: object, minimum: float = 0.0,
 
 
 def _default_tunnel(half_width: float) -> FieldModel:
+    """The analytic conducting tunnel of ``half_width``, summed to ``rtol=1e-9``.
+
+    Parameters
+    ----------
+    half_width : float
+        Tunnel half-width, m.
+
+    Returns
+    -------
+    FieldModel
+        The :class:`~electrolocation.field.Tunnel`.
+    """
     return Tunnel(half_width, rtol=1e-9)
 
 
@@ -142,6 +198,7 @@ class DesignedC(CSource):
     Parameters
     ----------
     sensor : RingSensor
+        The sensor the design is made for (default: :class:`RingSensor`'s defaults).
     harmonics : int, default 4
         Highest Fourier order of the design.
     model_factory : callable, optional
@@ -159,6 +216,7 @@ class DesignedC(CSource):
 
     @property
     def row_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``("a0", "a1", "b1", …, "bn")``."""
         names = ["a0"]
         for order in range(1, self.harmonics + 1):
             names += [f"a{order}", f"b{order}"]
@@ -166,15 +224,28 @@ class DesignedC(CSource):
 
     @property
     def description(self) -> str:  # type: ignore[override]
+        """One line saying what the source is."""
         return (f"Algorithm 1 at the tunnel centre, {self.sensor.receptors} receptors, "
                 f"R = {self.sensor.radius:g} m, {self.harmonics} harmonics")
 
     @property
     def minimum_half_width(self) -> float:
+        """The sensor's ring radius, m: a narrower tunnel leaves no room for it."""
         return self.sensor.radius
 
     def matrix(self, half_width: float) -> np.ndarray:
-        """C (rows ``a0 … bn``, columns y in V·rad/m and θ in V) at ``half_width`` (m)."""
+        """C (rows ``a0 … bn``, columns y in V·rad/m and θ in V) at ``half_width`` (m).
+
+        Parameters
+        ----------
+        half_width : float
+            Tunnel half-width, m (above the ring radius).
+
+        Returns
+        -------
+        ndarray, shape ``(2 harmonics + 1, 2)``
+            C of the design at the tunnel centre, pose ``(0, 0, 0)``.
+        """
         (a,) = check_half_widths([half_width], self.minimum_half_width, "half_width")
         return design(self.model_factory(float(a)), self.sensor, (0.0, 0.0, 0.0),
                       harmonics=self.harmonics).C
@@ -198,10 +269,12 @@ class ThesisC(CSource):
 
     @property
     def row_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        """``("b1", "b2", "b3", "b4")``."""
         return ("b1", "b2", "b3", "b4")
 
     @property
     def description(self) -> str:  # type: ignore[override]
+        """One line saying what the source is."""
         return f"dissertation Eq. {self.equation}, a in metres, rows b1..b4"
 
     @property
@@ -210,7 +283,18 @@ class ThesisC(CSource):
         return EQ_3_13 if self.equation == "3.13" else EQ_3_11
 
     def matrix(self, half_width: float) -> np.ndarray:
-        """C at ``half_width`` (m), shape ``(4, 2)``, in the text's (unstated) units."""
+        """C at ``half_width`` (m), shape ``(4, 2)``, in the text's (unstated) units.
+
+        Parameters
+        ----------
+        half_width : float
+            Tunnel half-width ``a``, m (> 0).
+
+        Returns
+        -------
+        ndarray, shape ``(4, 2)``
+            ``coefficient · a**exponent`` per element of :attr:`laws`; zero elsewhere.
+        """
         a = check_positive("half_width", half_width)
         c = np.zeros((4, 2))
         for (row, state), (coefficient, exponent) in self.laws.items():
@@ -229,12 +313,16 @@ def significant_elements(
     Parameters
     ----------
     matrices : ndarray, shape ``(N, n, 2)``
+        C at each of ``N`` half-widths.
     row_names : tuple of str, length ``n``
+        Names of the rows.
     threshold : float, default 1e-6
+        Smallest kept magnitude, relative to the column's largest.
 
     Returns
     -------
     tuple of Element
+        The kept elements, row by row.
     """
     matrices = np.asarray(matrices, dtype=float)
     threshold = check_positive("threshold", threshold)

@@ -32,8 +32,8 @@ import numpy as np
 from scipy import optimize
 
 from ..._validation import as_finite_array, check_int_at_least, check_positive
+from ...control.feedback import Gains, closed_loop
 from ...errors import ParameterError
-from ..feedback import Gains, closed_loop
 from .family import CSource, check_half_widths
 from .mu import mu_lower_bound, mu_upper_bound
 from .uncertainty import (
@@ -58,7 +58,7 @@ __all__ = [
 class ComplexMargin:
     """Margin (a): independent complex perturbations per element.
 
-    Attributes
+    Parameters
     ----------
     mu_peak : float
         Peak over frequency of the μ upper bound.
@@ -103,12 +103,15 @@ def complex_independent_margin(
     speed : float
         U in m/s.
     gains : Gains
+        The feedback gains (stabilising the nominal loop).
     model : UncertaintyModel
+        The uncertainty model ``C = (I + WΔ) C_m``.
     frequencies : array_like, optional
         Grid in rad/s (positive); default ``points`` log-spaced values from 10⁻³ of the slowest
         to 10³ of the fastest closed-loop pole. The peak is refined between grid points, and
         ω = 0 is checked too.
     points : int, default 241
+        Size of the default grid (≥ 3).
 
     Raises
     ------
@@ -167,7 +170,7 @@ def complex_independent_margin(
 class RealMargin:
     """Margin (b): one real δ = Δa/a_m common to every element (exact).
 
-    Attributes
+    Parameters
     ----------
     increase : float or None
         Smallest δ > 0 (wider tunnel) at which a pole reaches the imaginary axis; None if the
@@ -224,7 +227,9 @@ def real_repeated_margin(
     speed : float
         U in m/s.
     gains : Gains
+        The feedback gains (stabilising the nominal loop).
     model : UncertaintyModel
+        The uncertainty model ``C = (I + WΔ) C_m``.
     limit : float, default 10
         Largest ``|δ|`` searched on each side.
     samples : int, default 4001
@@ -258,9 +263,10 @@ def real_repeated_margin(
 class LinearSweep:
     """Margin (c): the linear loop with the true C(a) across half-widths.
 
-    Attributes
+    Parameters
     ----------
     half_widths : ndarray, shape ``(N,)``, m
+        The tunnel half-widths.
     ratio : ndarray, shape ``(N,)``
         ``Δa/a_m = a/a_m − 1``.
     max_real_pole : ndarray, shape ``(N,)``
@@ -343,6 +349,7 @@ def linear_sweep(
     speed : float
         U in m/s.
     gains : Gains
+        The feedback gains.
     nominal : ndarray, shape ``(n, 2)``
         ``C_m`` (the estimator's C).
     source : CSource

@@ -6,6 +6,7 @@ adapters are built only for the drivers the configuration names.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -13,15 +14,15 @@ from typing import Any
 import numpy as np
 
 from ...assembly import Assembly, assemble
+from ...hardware.clock import Clock, RealClock, SimulatedClock
+from ...hardware.config import RigConfig
+from ...hardware.daq import AcquisitionSettings, NidaqDaq, SimulatedDaq, WaveformModel
+from ...hardware.faults import Fault
+from ...hardware.relay import NoRelay, SerialRelay, SimulatedRelay
+from ...hardware.rig import Devices, Frame, RigSettings, Workspace
+from ...hardware.signal import SignalChain
+from ...hardware.stage import GrblStage, LinuxCncStage, SimulatedStage
 from ...scenario import Scenario, load_scenario
-from ..clock import Clock, RealClock, SimulatedClock
-from ..config import RigConfig
-from ..daq import AcquisitionSettings, NidaqDaq, SimulatedDaq, WaveformModel
-from ..faults import Fault
-from ..relay import NoRelay, SerialRelay, SimulatedRelay
-from ..rig import Devices, Frame, RigSettings, Workspace
-from ..signal import SignalChain
-from ..stage import GrblStage, LinuxCncStage, SimulatedStage
 
 __all__ = ["STREAMS", "RigSetup", "resolve_scenario", "set_up"]
 
@@ -34,20 +35,48 @@ def _rng(seed: int, stream: str) -> np.random.Generator:
 
 
 def resolve_scenario(config: RigConfig) -> Scenario:
-    """The config's scenario with its ``[control]`` speed and period applied."""
-    overrides = list(config.scenario_overrides)
+    """The config's scenario with its ``[control]`` speed, period and duration applied.
+
+    On a simulated DAQ, a model-based estimator without ``measurement_noise`` is told the image
+    noise of the simulated chain (``simulation.noise / √daq.samples``).
+
+    The typed values replace the scenario's with ``model_copy(update=...)`` and the result is
+    validated again (a period longer than the duration is refused as in any scenario).
+
+    Parameters
+    ----------
+    config : RigConfig
+        The rig configuration.
+
+    Returns
+    -------
+    Scenario
+    """
+    base = load_scenario(config.scenario, list(config.scenario_overrides))
     control = config.control
-    base = load_scenario(config.scenario, overrides)
-    speed = control.speed if control.speed is not None else base.vehicle.speed
-    if control.speed is not None:
-        overrides.append(f"vehicle.speed={control.speed!r}")
+    vehicle = {} if control.speed is None else {"speed": control.speed}
+    speed = vehicle.get("speed", base.vehicle.speed)
+    simulation: dict = {}
     if control.step is not None:
-        overrides.append(f"simulation.control_period={control.step / speed!r}")
+        simulation["control_period"] = control.step / speed
     elif control.control_period is not None:
-        overrides.append(f"simulation.control_period={control.control_period!r}")
+        simulation["control_period"] = control.control_period
     if control.duration is not None:
-        overrides.append(f"simulation.duration={control.duration!r}")
-    return load_scenario(config.scenario, overrides) if overrides else base
+        simulation["duration"] = control.duration
+    estimator: dict = {}
+    if (config.daq.driver == "simulated" and base.estimator.kind != "wfi"
+            and base.estimator.measurement_noise is None):
+        # the model-based filters need the image noise: the simulated DAQ's white noise per
+        # sample, averaged over a reading's samples by the sine fit
+        estimator["measurement_noise"] = config.simulation.noise / math.sqrt(config.daq.samples)
+    if not vehicle and not simulation and not estimator:
+        return base
+    updated = base.model_copy(update={
+        "vehicle": base.vehicle.model_copy(update=vehicle),
+        "simulation": base.simulation.model_copy(update=simulation),
+        "estimator": base.estimator.model_copy(update=estimator),
+    })
+    return type(base).model_validate(updated.model_dump())
 
 
 def _workspace(config: RigConfig, scenario: Scenario, frame: Frame) -> Workspace:
@@ -65,7 +94,25 @@ def _workspace(config: RigConfig, scenario: Scenario, frame: Frame) -> Workspace
 
 @dataclass
 class RigSetup:
-    """Everything a rig command needs, built from a configuration."""
+    """Everything a rig command needs, built from a configuration.
+
+    Parameters
+    ----------
+    config : RigConfig
+        The rig configuration it was built from.
+    scenario : Scenario
+        The configured scenario, ``[control]`` settings applied (see :func:`resolve_scenario`).
+    assembly : Assembly
+        The scenario's navigation objects (field model, sensor, estimator, controller …).
+    settings : RigSettings
+        How the rig runs: time base, workspace, frame, stage and watchdog settings.
+    devices : Devices
+        The DAQ, stage, relay and clock.
+    chain : SignalChain
+        Samples → image, matched to the DAQ's settings.
+    seed : int
+        Seed of the simulated devices' random streams (see :data:`STREAMS`).
+    """
 
     config: RigConfig
     scenario: Scenario
@@ -76,6 +123,7 @@ class RigSetup:
     seed: int
 
     def close(self) -> None:
+        """Close the devices."""
         self.devices.close()
 
 
@@ -113,6 +161,7 @@ def set_up(config: RigConfig, *, clock: Clock | None = None, faults: Sequence[Fa
     Parameters
     ----------
     config : RigConfig
+        The rig configuration.
     clock : Clock, optional
         Default: simulated when every device is simulated, else real.
     faults : sequence of Fault
@@ -130,15 +179,10 @@ def set_up(config: RigConfig, *, clock: Clock | None = None, faults: Sequence[Fa
         scenario.simulation.seed
     frame = Frame(tuple(config.frame.origin), config.frame.yaw_offset)
     workspace = _workspace(config, scenario, frame)
-    st, wd = config.stage, config.watchdog
     settings = RigSettings(
         control_period=scenario.simulation.control_period,
         duration=scenario.simulation.duration, workspace=workspace, frame=frame,
-        travel_feed=st.travel_feed, position_tolerance=st.position_tolerance,
-        yaw_tolerance=st.yaw_tolerance, relay_timeout=wd.relay,
-        acquire_margin=wd.acquire_margin, move_factor=wd.move_factor,
-        move_margin=wd.move_margin, stop_timeout=wd.stop, home_timeout=wd.home,
-        home_on_start=st.home_on_start, on_flag=config.signal.on_flag,
+        stage=config.stage, watchdog=config.watchdog, on_flag=config.signal.on_flag,
     )
     opened: list[Any] = []
     try:

@@ -7,7 +7,6 @@ obstacle-free water, as an operator would in the empty tank.
 from __future__ import annotations
 
 import json
-import os
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -15,22 +14,52 @@ import numpy as np
 
 from ... import __version__
 from ...errors import CalibrationError
-from ..clock import SimulatedClock
-from ..signal import Calibration
-from ..watchdog import Watchdog
+from ...hardware.clock import SimulatedClock
+from ...hardware.signal import Calibration
+from ...hardware.watchdog import Watchdog
+from ...results.folder import atomic_write_text
 from .rigsetup import RigSetup, set_up
 
 __all__ = ["load_calibration", "record_calibration", "save_calibration"]
 
 
 def save_calibration(path: Path, calibration: Calibration) -> Path:
-    """Write a calibration as JSON (atomically)."""
+    """Write a calibration as JSON (atomically).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (replaced if it exists).
+    calibration : Calibration
+        The calibration.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     _write_atomic(Path(path), json.dumps(calibration.to_dict(), indent=2))
     return Path(path)
 
 
 def load_calibration(path: Path) -> Calibration:
-    """Read a calibration written by :func:`save_calibration`."""
+    """Read a calibration written by :func:`save_calibration`.
+
+    Parameters
+    ----------
+    path : Path
+        The JSON file.
+
+    Returns
+    -------
+    Calibration
+        The calibration.
+
+    Raises
+    ------
+    CalibrationError
+        If the file is missing, not JSON, or not a calibration.
+    """
     path = Path(path)
     if not path.is_file():
         raise CalibrationError(f"no calibration file {str(path)!r}",
@@ -44,7 +73,21 @@ def load_calibration(path: Path) -> Calibration:
 
 
 def record_calibration(setup: RigSetup, readings: int) -> Calibration:
-    """Motors off, then average ``readings`` acquisitions into a nominal calibration."""
+    """Motors off, then average ``readings`` acquisitions into a nominal calibration.
+
+    Parameters
+    ----------
+    setup : RigSetup
+        The rig (its devices under a fresh watchdog for the calibration).
+    readings : int
+        Number of acquisitions to average (≥ 1).
+
+    Returns
+    -------
+    Calibration
+        Mean and spread of the receptor RMS values, with the chain's settings, the device and
+        the time as metadata.
+    """
     watchdog = Watchdog(setup.devices.clock)
     daq = setup.devices.daq
     try:
@@ -93,10 +136,6 @@ def _calibration_for(setup: RigSetup, file: Path | None) -> tuple[Calibration, s
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(path.name + ".tmp")
-    with open(temporary, "w", encoding="utf-8") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
+    """Write ``text`` atomically (the results folder's writer: temporary name, fsync, rename)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, text)

@@ -1,0 +1,106 @@
+"""The one navigation loop: sense → estimate → command → move, for any world.
+
+:func:`drive` steps a :class:`~electrolocation.navigate.Navigator` through a
+:class:`~electrolocation.navigate.World` — the simulation and the tank rig run exactly this
+code. All trajectories advance together, one control period per sample, with NumPy over the
+batch. A trajectory stops when any part of the sensor disc touches a boundary (clearance ≤ 0:
+``collided``), or when it reaches the finish line ``x ≥ finish_x`` if one is given
+(``finished``); its later samples stay NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .._validation import check_int_at_least, check_positive, check_real
+from .navigator import Navigator
+from .protocols import World
+from .trajectories import Recording
+
+__all__ = ["drive"]
+
+
+def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
+          finish_x: float | None = None, recording: Recording | None = None,
+          record_images: bool = True,
+          on_sample: Callable[[int], None] | None = None) -> Recording:
+    """Run ``steps`` control periods (``steps + 1`` samples) of every trajectory of ``world``.
+
+    At each sample ``k``: record the poses; ask the world for clearances (stop collided
+    trajectories) and stop those past the finish line; sense; let the navigator estimate and
+    command; move (except after the last sample); then ``world.end_step``.
+
+    Parameters
+    ----------
+    navigator : Navigator
+        Reset here for ``world.count`` trajectories.
+    world : World
+        Supplies poses, clearances and images, and carries out the commands.
+    steps : int
+        Control periods; the run has ``steps + 1`` samples.
+    dt : float
+        Control period, s.
+    finish_x : float, optional
+        Finish line, m.
+    recording : Recording, optional
+        Buffers to fill (allocated here if not given); a caller that keeps it sees what was
+        recorded even when the world raises.
+    record_images : bool
+        Keep every image (``(steps + 1) × N × m`` floats) when the recording is allocated here.
+    on_sample : callable, optional
+        Called with the number of samples just completed (a progress bar's ``update``).
+
+    Returns
+    -------
+    Recording
+        The filled buffers.
+    """
+    steps = check_int_at_least("steps", steps, 1)
+    dt = check_positive("dt", dt)
+    if finish_x is not None:
+        finish_x = check_real("finish_x", finish_x)
+    n = world.count
+    samples = steps + 1
+    navigator.reset(n)
+    if recording is None:
+        receptors = getattr(navigator.estimator, "receptors", None)
+        if record_images and receptors is None:
+            record_images = False
+        recording = Recording.allocate(samples, n, receptors or 0,
+                                       record_images=record_images)
+    rec = recording
+    active = np.ones(n, dtype=bool)
+    for k in range(samples):
+        index = np.flatnonzero(active)
+        poses = world.poses
+        rec.poses[k, index] = poses[index]
+        gap = world.clearance(index)
+        rec.clearance[k, index] = gap
+        hit = index[gap <= 0.0]
+        rec.collided[hit] = True
+        active[hit] = False
+        if finish_x is not None:
+            done = np.flatnonzero(active & (poses[:, 0] >= finish_x))
+            rec.finished[done] = True
+            active[done] = False
+        if not active.any():
+            if on_sample is not None:
+                on_sample(samples - k)
+            break
+        index = np.flatnonzero(active)
+        observation = world.sense(index)
+        commands = navigator.step(observation.images, dt, index=index,
+                                  valid=observation.valid)
+        estimates = navigator.estimates[index]
+        if rec.images is not None:
+            rec.images[k, index] = observation.images
+        rec.estimates[k, index] = estimates
+        rec.commands[k, index] = commands
+        if k < steps:
+            world.execute(commands, dt, index)
+        world.end_step(k, estimates, commands, index)
+        if on_sample is not None:
+            on_sample(1)
+    return rec
