@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import DriverMissingError, LinkLostError
 
-__all__ = ["LineLink", "open_port"]
+__all__ = ["LineLink", "decode_line", "open_port"]
 
 logger = logging.getLogger(__name__)
 
@@ -25,7 +25,33 @@ INSTALL = "pip install 'electrolocation[hardware]' (or: pip install pyserial)"
 
 def open_port(port: Any, baudrate: int, *, device: str, check: str,
               timeout: float = 0.05) -> Any:
-    """Open ``port`` (a pyserial URL or device path, or an open serial-like object)."""
+    """Open ``port`` (a pyserial URL or device path, or an open serial-like object).
+
+    Parameters
+    ----------
+    port : str or serial-like
+        pyserial URL or device path; anything else is returned as is.
+    baudrate : int
+        Line speed, baud.
+    device : str
+        Device name, for messages.
+    check : str
+        What to check if the port cannot be opened.
+    timeout : float, default 0.05
+        Read timeout of the opened port, s.
+
+    Returns
+    -------
+    serial-like
+        The open port.
+
+    Raises
+    ------
+    DriverMissingError
+        If pyserial is not installed.
+    LinkLostError
+        If the port cannot be opened.
+    """
     if not isinstance(port, str):
         return port
     try:
@@ -59,6 +85,22 @@ def _link_errors() -> tuple[type[BaseException], ...]:
     return tuple(errors)
 
 
+def decode_line(raw: bytes) -> str:
+    """A received line as text: ASCII (others as U+FFFD), line end and blanks stripped.
+
+    Parameters
+    ----------
+    raw : bytes
+        The line as received.
+
+    Returns
+    -------
+    str
+        The decoded, stripped line.
+    """
+    return raw.decode("ascii", errors="replace").strip()
+
+
 class LineLink:
     """Whole-line reads and byte writes over a serial-like object.
 
@@ -85,7 +127,18 @@ class LineLink:
                              check=self.check)
 
     def write(self, data: bytes) -> None:
-        """Write ``data``; a failed write means the link is gone."""
+        """Write ``data``; a failed write means the link is gone.
+
+        Parameters
+        ----------
+        data : bytes
+            The bytes to send (flushed after writing).
+
+        Raises
+        ------
+        LinkLostError
+            If the port is closed or the write fails.
+        """
         if self.closed:
             raise self._lost("port closed")
         logger.debug("%s <- %r", self.device, data)
@@ -98,14 +151,52 @@ class LineLink:
             raise self._lost(f"write failed: {error}") from None
 
     def readline(self, timeout: float) -> str | None:
-        """The next line (stripped, decoded), or None after ``timeout`` wall-clock seconds."""
+        """The next line (stripped, decoded), or None after ``timeout`` wall-clock seconds.
+
+        Bytes that are not ASCII become U+FFFD; :meth:`readline_raw` gives the bytes.
+
+        Parameters
+        ----------
+        timeout : float
+            Wall-clock seconds to wait for a complete line.
+
+        Returns
+        -------
+        str or None
+            The decoded line without its line end, or None on timeout.
+        """
+        raw = self.readline_raw(timeout)
+        return None if raw is None else decode_line(raw)
+
+    @property
+    def pending(self) -> bytes:
+        """Bytes received after the last complete line (a line still without its end)."""
+        return self._partial
+
+    def drop_pending(self) -> bytes:
+        """Discard and return the bytes of an unfinished line (its end was lost)."""
+        partial, self._partial = self._partial, b""
+        return partial
+
+    def readline_raw(self, timeout: float) -> bytes | None:
+        """The next line as received (with its line end), or None after ``timeout`` s.
+
+        Parameters
+        ----------
+        timeout : float
+            Wall-clock seconds to wait for a complete line.
+
+        Returns
+        -------
+        bytes or None
+            The line's bytes, its newline included.
+        """
         deadline = time.monotonic() + timeout
         while True:
             if b"\n" in self._partial:
                 line, _, self._partial = self._partial.partition(b"\n")
-                text = line.decode("ascii", errors="replace").strip()
-                logger.debug("%s -> %r", self.device, text)
-                return text
+                logger.debug("%s -> %r", self.device, line)
+                return line + b"\n"
             if self.closed:
                 raise self._lost("port closed")
             try:

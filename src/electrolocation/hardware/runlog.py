@@ -1,10 +1,14 @@
 """The append-only run log: one JSON object per line, each line flushed and fsync'd.
 
-The log is written with a single ``os.write`` per record on a file opened with ``O_APPEND``,
-followed by ``os.fsync``; a record is therefore either wholly on disk or (if the process is
-killed inside that one system call) cut short as the file's last line. :func:`read_log`
-returns every complete record and reports a cut-short last line instead of failing, so the log
-stays readable after the process is killed at any instant.
+The log is created fresh for each run (a run never continues another run's log: the file must
+not exist) and written with a single ``os.write`` per record on a file opened with
+``O_APPEND``, followed by ``os.fsync``. A record is therefore either wholly on disk or (only if
+the process is killed inside that one system call, which a regular file on a local file system
+does not do) cut short as the file's last line. :func:`read_log` returns every complete record
+and reports a cut-short last line instead of failing, so the log stays readable after the
+process is killed at any instant. A signal handler that raises cannot split a record from its
+bookkeeping either: each record is written inside ``shield()`` (the command line's deferred
+section), and a signal that arrives there is raised once the record is on disk.
 
 Record kinds written by the rig (field ``"kind"``): ``"start"`` (configuration, scenario,
 calibration), ``"trial"`` (a trial begins: initial pose), ``"iteration"`` (one pass of the
@@ -14,14 +18,18 @@ operation sequence), ``"trial-end"``, ``"fault"`` (what failed and what the rig 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..errors import OutputError
 
 __all__ = ["LogContents", "RunLog", "read_log"]
 
@@ -49,31 +57,66 @@ class RunLog:
     Parameters
     ----------
     path : Path
-        The log file; created if missing, appended to otherwise.
+        The log file; it must not exist (a run never appends to another run's log).
     fsync : bool, default True
         ``os.fsync`` after every record (what makes a record survive a power cut; turning it
         off only keeps records through a crash of the process).
+    shield : callable, optional
+        Returns a context manager that keeps signals from interrupting one record's write
+        (the command line's ``SignalGuard.deferred``).
+
+    Raises
+    ------
+    OutputError
+        The file exists already.
     """
 
-    def __init__(self, path: Path, *, fsync: bool = True) -> None:
+    def __init__(self, path: Path, *, fsync: bool = True,
+                 shield: Callable[[], contextlib.AbstractContextManager] | None = None
+                 ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        try:
+            self._fd: int | None = os.open(
+                self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o644)
+        except FileExistsError:
+            raise OutputError(self.path, "exists: a run log is never continued; write the "
+                              "run to a new (or --overwrite'n) folder", parameter="log") from None
         self._fsync = fsync
+        self._shield = shield or contextlib.nullcontext
         self.records = 0
 
     def write(self, kind: str, **fields: Any) -> dict:
-        """Append one record ``{"seq", "kind", **fields}`` and make it durable."""
+        """Append one record ``{"seq", "kind", **fields}`` and make it durable.
+
+        Parameters
+        ----------
+        kind : str
+            The record kind (``"start"``, ``"trial"``, ``"iteration"`` …).
+        **fields
+            The record's other fields; arrays become lists and non-finite floats None.
+
+        Returns
+        -------
+        dict
+            The record as written.
+
+        Raises
+        ------
+        ValueError
+            If the log is closed.
+        """
         if self._fd is None:
             raise ValueError(f"run log {self.path} is closed")
         record = {"seq": self.records, "kind": kind, **_plain(fields)}
         data = (json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n").encode()
-        written = os.write(self._fd, data)
-        while written < len(data):  # pragma: no cover - regular files take it in one go
-            written += os.write(self._fd, data[written:])
-        if self._fsync:
-            os.fsync(self._fd)
-        self.records += 1
+        with self._shield():
+            written = os.write(self._fd, data)
+            while written < len(data):  # pragma: no cover - regular files take it in one go
+                written += os.write(self._fd, data[written:])
+            if self._fsync:
+                os.fsync(self._fd)
+            self.records += 1
         return record
 
     def close(self) -> None:
@@ -93,7 +136,7 @@ class RunLog:
 class LogContents:
     """What :func:`read_log` found.
 
-    Attributes
+    Parameters
     ----------
     records : list of dict
         Every complete record, in order.
@@ -105,12 +148,33 @@ class LogContents:
     truncated: str | None
 
     def of_kind(self, kind: str) -> list[dict]:
-        """The records of one kind."""
+        """The records of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            The record kind wanted.
+
+        Returns
+        -------
+        list of dict
+            The records whose ``"kind"`` is ``kind``, in order.
+        """
         return [record for record in self.records if record.get("kind") == kind]
 
 
 def read_log(path: Path) -> LogContents:
     """Read a run log, tolerating a cut-short last line.
+
+    Parameters
+    ----------
+    path : Path
+        The log file.
+
+    Returns
+    -------
+    LogContents
+        The complete records and the text of a cut-short last line, if any.
 
     Raises
     ------

@@ -10,6 +10,8 @@ simplified (Douglas–Peucker, topology preserved) to drop the staircase of diag
 
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -23,7 +25,23 @@ from ..errors import GeometryError, ParameterError
 from ..materials import Material
 from .obstacle import Obstacle
 
-__all__ = ["obstacles_from_bitmap", "read_bitmap"]
+__all__ = ["MAX_BITMAP_PIXELS", "obstacles_from_bitmap", "read_bitmap"]
+
+#: Largest drawing read, in pixels (rows × columns): 25 million, e.g. 5000 × 5000. At the
+#: usual millimetre per pixel that is a 5 m square, far larger than any tank; the traced
+#: outlines of a bigger drawing would take minutes and gigabytes. Pillow's own guard
+#: (``DecompressionBombError``) is turned into the same error.
+MAX_BITMAP_PIXELS = 25_000_000
+
+
+def _too_large(what: object, rows: int | None, columns: int | None,
+               detail: str = "") -> ParameterError:
+    size = f"is {columns} × {rows} pixels" if rows is not None else "has too many pixels"
+    note = f" (Pillow: {detail})" if detail else ""
+    return ParameterError(
+        "bitmap", what, f"{size}, more than the {MAX_BITMAP_PIXELS:,} pixels "
+        "(MAX_BITMAP_PIXELS) a drawing may have; scale it down and raise 'scale' (m per "
+        f"pixel) to match{note}")
 
 
 def read_bitmap(path: str | Path) -> np.ndarray:
@@ -31,22 +49,43 @@ def read_bitmap(path: str | Path) -> np.ndarray:
 
     Colour images are converted to luminance; transparent pixels count as white.
 
+    Parameters
+    ----------
+    path : str or Path
+        The image file (any format Pillow reads).
+
+    Returns
+    -------
+    numpy.ndarray
+        Grey levels, shape ``(rows, columns)``.
+
     Raises
     ------
     ParameterError
-        If the file does not exist or Pillow cannot read it.
+        If the file does not exist, Pillow cannot read it, or it has more than
+        :data:`MAX_BITMAP_PIXELS` pixels.
     """
     from PIL import Image, UnidentifiedImageError
 
     path = Path(path)
     try:
-        with Image.open(path) as image:
+        with warnings.catch_warnings():
+            # Pillow warns (and past twice its limit raises) on huge images while reading
+            # the header; the size is checked here against this package's own limit
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image_file = Image.open(path)
+        with image_file as image:
+            columns, rows = image.size
+            if rows * columns > MAX_BITMAP_PIXELS:
+                raise _too_large(str(path), rows, columns)
             if image.mode in ("RGBA", "LA", "PA") or "transparency" in image.info:
                 background = Image.new("RGBA", image.size, (255, 255, 255, 255))
                 image = Image.alpha_composite(background, image.convert("RGBA"))
             grey = np.asarray(image.convert("L"), dtype=float) / 255.0
     except FileNotFoundError:
         raise ParameterError("bitmap", str(path), "no such file") from None
+    except Image.DecompressionBombError as error:  # far past Pillow's own limit
+        raise _too_large(str(path), None, None, detail=str(error)) from None
     except (UnidentifiedImageError, OSError) as error:
         raise ParameterError("bitmap", str(path), f"cannot be read as an image: {error}") from None
     return grey
@@ -115,6 +154,10 @@ def obstacles_from_bitmap(
     GeometryError
         If the image has no dark region.
     """
+    if not isinstance(image, (str, Path)):
+        shape = np.shape(image)
+        if len(shape) == 2 and math.prod(shape) > MAX_BITMAP_PIXELS:
+            raise _too_large(f"array of shape {shape}", shape[0], shape[1])
     grey = read_bitmap(image) if isinstance(image, (str, Path)) else as_finite_array(
         "image", image)
     if grey.ndim != 2 or min(grey.shape) < 2:

@@ -1,8 +1,8 @@
-"""GRBL (v1.1) motion controllers over a serial link.
+r"""GRBL (v1.1) motion controllers over a serial link.
 
 The protocol (GRBL 1.1 interface):
 
-* **send–response**: the host sends one G-code or ``$`` line (``\\n`` terminated) and waits for
+* **send–response**: the host sends one G-code or ``$`` line (``\n`` terminated) and waits for
   ``ok`` or ``error:N`` before sending the next; ``ALARM:N`` may arrive at any time (motion is
   halted, G-code locked until ``$H`` or ``$X``); ``[MSG:…]`` lines are informational.
 * **real-time bytes** (no newline, acted on at once): ``?`` status report, ``!`` feed hold
@@ -15,9 +15,22 @@ Units: metres, radians and m/s at the API; millimetres, degrees and (inverse-tim
 G-code. Moves are sent as ``G90 G21 G93 G1 X… Y… A… F…``: absolute, mm, **inverse-time feed**
 (``F`` = 1/minutes for the move) so that the XY path runs at the requested feed while the yaw
 turns in the same time (with ``G94`` a rotary axis' degrees would count as millimetres of path).
-The yaw rides on a rotary axis, ``A`` by default (grblHAL and 4-axis GRBL builds); name another
-letter with ``yaw_axis`` (``"Z"`` drives the yaw stepper from the Z channel of a stock 3-axis
-GRBL, the rig's unused Z, §5.1.2). ``axes`` gives the order of the axes in status reports.
+The axes are read from the first status report (``axes = "auto"``): GRBL reports its axes in
+the fixed order X Y Z A B C, so three positions are ``XYZ`` (a stock GRBL 1.1 board) and four
+``XYZA``. The yaw (``yaw_axis = "auto"``) rides on ``A`` where there is one (4-axis GRBL builds,
+grblHAL) and on ``Z`` on a 3-axis board (the Z channel drives the yaw stepper, the rig's unused
+Z, §5.1.2); name the letters to override either. When a named setting and the board disagree,
+the error says what to set.
+
+Status reports are read defensively: serial lines beside stepper drivers garble bytes. A reply
+to ``?`` that does not parse (or a line whose end was lost) is logged with its raw bytes and
+``?`` is sent again; the stage faults only after ``max_unreadable`` unreadable replies in a row
+(:class:`~electrolocation.errors.ProtocolError`, naming the last one) or when no readable report
+arrives within ``reply_timeout`` (:class:`~electrolocation.errors.ProtocolError` if replies came
+but none parsed, :class:`~electrolocation.errors.LinkLostError` if nothing came at all). A
+garbled report that still parses (a digit turned into another) cannot be detected, since GRBL
+sends no checksum; a move is declared short of its target only after two consecutive idle
+reports agree.
 
 After a move is accepted (``ok`` means *queued*), the stage polls ``?`` until ``Idle`` and
 compares the reported position with the target.
@@ -34,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from ..._validation import check_nonnegative, check_positive
+from ..._validation import check_int_at_least, check_nonnegative, check_positive
 from ...errors import (
     ParameterError,
     ProtocolError,
@@ -42,10 +55,10 @@ from ...errors import (
     StageError,
     TargetNotReachedError,
 )
-from .._serial import LineLink, open_port
+from .._serial import LineLink, decode_line, open_port
 from .base import StageState, check_move
 
-__all__ = ["ALARMS", "ERRORS", "GrblStage", "StatusReport", "parse_status"]
+__all__ = ["ALARMS", "AXIS_ORDER", "ERRORS", "GrblStage", "StatusReport", "parse_status"]
 
 logger = logging.getLogger(__name__)
 
@@ -88,24 +101,32 @@ ERRORS = {
 
 _STATES = {"Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep", "Tool"}
 
+#: The order in which GRBL (X Y Z A B C) and grblHAL (… U V W) report their axes.
+AXIS_ORDER = "XYZABCUVW"
+
+_GARBLE_CHECK = ("the serial cable (shielded, short, routed away from the stepper drivers and "
+                 "motor leads), its ground, and the baud rate")
+
 
 @dataclass(frozen=True)
 class StatusReport:
     """A parsed ``<…>`` status report.
 
-    Attributes
+    Parameters
     ----------
     state : str
         Machine state word (``Idle``, ``Run``, ``Hold`` …); the sub-state (``Hold:0``) is in
         ``substate``.
     substate : str
+        The sub-state after the colon (``"0"`` of ``Hold:0``), ``""`` if none.
     machine : ndarray or None
         ``MPos`` (mm / degrees per axis) if reported.
     work : ndarray or None
-        ``WPos`` if reported.
+        ``WPos`` (mm / degrees per axis) if reported.
     offset : ndarray or None
-        ``WCO`` if reported.
+        ``WCO``, the work coordinate offset (mm / degrees per axis), if reported.
     raw : str
+        The report line as received, chevrons included.
     """
 
     state: str
@@ -116,26 +137,42 @@ class StatusReport:
     raw: str
 
 
-def _numbers(text: str, count: int, field: str, raw: str) -> np.ndarray:
+def _numbers(text: str, count: int | None, field: str, raw: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split(",")])
     except ValueError:
         raise ProtocolError(f"bad {field} in status report {raw!r}", device="stage") from None
-    if values.size < count or not np.all(np.isfinite(values)):
+    if not np.all(np.isfinite(values)):
+        raise ProtocolError(f"bad {field} in status report {raw!r}", device="stage")
+    if count is not None and values.size < count:
         raise ProtocolError(
             f"{field} in status report {raw!r} has {values.size} axes, expected {count}",
             device="stage", check="the 'axes' setting (order of axes in the status report)",
         )
-    return values[:count]
+    return values if count is None else values[:count]
 
 
-def parse_status(line: str, axes: int) -> StatusReport:
+def parse_status(line: str, axes: int | None = None) -> StatusReport:
     """Parse a GRBL 1.1 status report line (with its chevrons).
+
+    Parameters
+    ----------
+    line : str
+        The report, e.g. ``"<Idle|MPos:0.000,0.000,0.000|FS:0,0>"``.
+    axes : int, optional
+        Number of position values to keep (more are ignored; fewer raise). By default all,
+        and ``MPos``/``WPos`` and ``WCO`` must then have as many values as each other.
+
+    Returns
+    -------
+    StatusReport
+        The parsed report.
 
     Raises
     ------
     ProtocolError
-        Not a GRBL 1.1 status report, or fewer position values than ``axes``.
+        Not a GRBL 1.1 status report, a position that does not parse, or fewer position values
+        than ``axes``.
     """
     if not (line.startswith("<") and line.endswith(">")):
         raise ProtocolError(f"not a status report: {line!r}", device="stage")
@@ -153,6 +190,10 @@ def parse_status(line: str, axes: int) -> StatusReport:
             values[key] = _numbers(text, axes, key, line)
     if "MPos" not in values and "WPos" not in values:
         raise ProtocolError(f"status report without a position: {line!r}", device="stage")
+    if len({array.size for array in values.values()}) > 1:
+        sizes = ", ".join(f"{key} {array.size}" for key, array in values.items())
+        raise ProtocolError(f"axis counts differ in status report {line!r} ({sizes})",
+                            device="stage")
     return StatusReport(state, substate, values.get("MPos"), values.get("WPos"),
                         values.get("WCO"), line)
 
@@ -166,12 +207,19 @@ class GrblStage:
         Any pyserial URL or device path (``/dev/ttyACM0``, ``COM4``, ``socket://…``), or an
         open serial-like object.
     baudrate : int, default 115200
-    yaw_axis : str, default "A"
-        The axis letter carrying the yaw (degrees in G-code).
-    axes : str, default "XYZA"
-        Axis letters in the order of the status report's positions.
+        Serial baud rate (GRBL 1.1: 115200).
+    yaw_axis : str, default "auto"
+        The axis letter carrying the yaw (degrees in G-code); ``"auto"``: ``A`` where the board
+        has one, else ``Z``.
+    axes : str, default "auto"
+        Axis letters in the order of the status report's positions; ``"auto"``: read from the
+        first status report (3 values ``XYZ``, 4 ``XYZA`` …, GRBL's fixed order).
     reply_timeout : float, default 2
-        Seconds to wait for ``ok``/``error`` after a line.
+        Seconds to wait for ``ok``/``error`` after a line, and for a readable status report
+        after ``?``.
+    max_unreadable : int, default 5
+        Unreadable status reports in a row (each logged and polled again) after which the
+        stage faults with :class:`~electrolocation.errors.ProtocolError`.
     home_timeout : float, default 120
         Seconds the homing cycle may take.
     poll_interval : float, default 0.05
@@ -191,6 +239,19 @@ class GrblStage:
         Seconds after ``ok`` during which an ``Idle`` report away from the target is taken to
         predate the motion (GRBL starts the cycle just after planning) and polled again.
 
+    Attributes
+    ----------
+    axes, yaw_axis : str
+        The axis letters in use, resolved from the first status report when ``"auto"``.
+
+    Raises
+    ------
+    ProtocolError
+        The configured ``axes`` or ``yaw_axis`` do not match the axes the board reports (the
+        message says what to set), or no status report parses at connection.
+    LinkLostError
+        The port cannot be opened or the controller does not answer.
+
     Notes
     -----
     Every exchange holds a lock, so calls from several threads are serialised; :meth:`stop`
@@ -198,22 +259,21 @@ class GrblStage:
     while another thread waits inside :meth:`move_to`, which then raises :class:`StageError`.
     """
 
-    def __init__(self, port: Any, baudrate: int = 115200, *, yaw_axis: str = "A",
-                 axes: str = "XYZA", reply_timeout: float = 2.0, home_timeout: float = 120.0,
+    def __init__(self, port: Any, baudrate: int = 115200, *, yaw_axis: str = "auto",
+                 axes: str = "auto", reply_timeout: float = 2.0, home_timeout: float = 120.0,
                  poll_interval: float = 0.05, position_tolerance: float = 1e-4,
                  yaw_tolerance: float = 1e-3, max_yaw_rate: float = math.pi / 2,
                  startup_delay: float = 2.0, move_timeout_factor: float = 3.0,
-                 move_timeout_margin: float = 2.0, start_grace: float = 0.2) -> None:
-        axes = axes.upper()
-        yaw_axis = yaw_axis.upper()
-        if len(set(axes)) != len(axes) or not {"X", "Y"} <= set(axes):
-            raise ParameterError("axes", axes, "must list distinct axis letters including X, Y")
-        if yaw_axis not in axes or yaw_axis in "XY":
-            raise ParameterError("yaw_axis", yaw_axis, f"must be one of {axes} other than X, Y")
+                 move_timeout_margin: float = 2.0, start_grace: float = 0.2,
+                 max_unreadable: int = 5) -> None:
+        self._axes_setting, self._yaw_setting = _check_axes(axes, yaw_axis)
         self.port_name = port if isinstance(port, str) else type(port).__name__
-        self.yaw_axis = yaw_axis
-        self.axes = axes
-        self._index = (axes.index("X"), axes.index("Y"), axes.index(yaw_axis))
+        # until the first status report: the settings (resolved in _resolve_axes)
+        self.axes = "" if self._axes_setting == "auto" else self._axes_setting
+        self.yaw_axis = "" if self._yaw_setting == "auto" else self._yaw_setting
+        self._index = (0, 1, 2)
+        self._resolved = False
+        self.max_unreadable = check_int_at_least("max_unreadable", max_unreadable, 1)
         self.reply_timeout = check_positive("reply_timeout", reply_timeout)
         self.home_timeout = check_positive("home_timeout", home_timeout)
         self.poll_interval = check_positive("poll_interval", poll_interval)
@@ -227,7 +287,7 @@ class GrblStage:
                               "stage", _LINK_CHECK)
         self._lock = threading.RLock()
         self._write_lock = threading.Lock()
-        self._offset = np.zeros(len(axes))
+        self._offset: np.ndarray | None = None
         self._last: np.ndarray | None = None
         self._held = threading.Event()
         self.last_status: StatusReport | None = None
@@ -271,8 +331,12 @@ class GrblStage:
         if line.startswith("Grbl "):
             raise StageError(f"the controller reset unexpectedly ({line!r})",
                              check="the controller's power supply and USB cable (brown-out)")
-        if line.startswith("<"):
-            self._remember(parse_status(line, len(self.axes)))
+        if line.startswith("<"):  # a late report: useful if it parses, harmless if not
+            try:
+                self._remember(self._parse(line))
+            except ProtocolError as error:
+                logger.warning("stage: ignoring an unreadable status report %r (%s)",
+                               line.encode("utf-8", "replace"), error.message)
             return
         if line.startswith("[") or line == "":
             logger.info("stage: message %s", line)
@@ -281,7 +345,15 @@ class GrblStage:
                             check="that the port is a GRBL 1.1 controller")
 
     def command(self, line: str, timeout: float | None = None) -> None:
-        """Send one line and wait for ``ok``; ``error:N`` raises :class:`StageError`."""
+        """Send one line and wait for ``ok``; ``error:N`` raises :class:`StageError`.
+
+        Parameters
+        ----------
+        line : str
+            A G-code or ``$`` line, without its newline.
+        timeout : float, optional
+            Seconds to wait for the answer (default ``reply_timeout``).
+        """
         with self._lock:
             logger.info("stage: send %s", line)
             self._write(line.encode("ascii") + b"\n")
@@ -304,34 +376,121 @@ class GrblStage:
                     )
                 self._handle_push(reply)
 
+    def _resolve_axes(self, count: int, raw: str) -> None:
+        """Fix the axis letters from the first readable report (see :func:`_match_axes`)."""
+        self.axes, self.yaw_axis = _match_axes(count, self._axes_setting, self._yaw_setting,
+                                               raw)
+        self._index = (self.axes.index("X"), self.axes.index("Y"),
+                       self.axes.index(self.yaw_axis))
+        self._resolved = True
+        logger.info("stage: axes %s, yaw on %s (from %r)", self.axes, self.yaw_axis, raw)
+
+    def _parse(self, line: str) -> StatusReport:
+        """Parse a report; the first fixes the axes, later ones must have as many."""
+        report = parse_status(line)
+        values = report.machine if report.machine is not None else report.work
+        assert values is not None
+        if not self._resolved:
+            self._resolve_axes(values.size, line)
+        elif values.size != len(self.axes):
+            raise ProtocolError(f"status report {line!r} has {values.size} axes, expected "
+                                f"{len(self.axes)} ({self.axes})", device="stage")
+        return report
+
     def _remember(self, report: StatusReport) -> None:
         if report.offset is not None:
             self._offset = report.offset
-        work = report.work if report.work is not None else report.machine - self._offset
+        if report.work is not None:
+            work = report.work
+        else:
+            assert report.machine is not None
+            work = report.machine - (self._offset if self._offset is not None else 0.0)
         ix, iy, iyaw = self._index
         self._last = np.array([work[ix] / 1000.0, work[iy] / 1000.0, math.radians(work[iyaw])])
         self.last_status = report
 
     def status(self) -> StatusReport:
-        """Send ``?`` and return the parsed report."""
+        """Send ``?`` and return the parsed report, polling again after unreadable replies.
+
+        Returns
+        -------
+        StatusReport
+            The first readable report.
+
+        Raises
+        ------
+        ProtocolError
+            ``max_unreadable`` unreadable replies in a row, replies but none readable within
+            ``reply_timeout``, or (first report) axes that do not match the settings.
+        LinkLostError
+            No reply at all within ``reply_timeout``.
+        StageAlarm, StageError
+            ``ALARM:N`` or an unexpected reset banner arrived instead.
+        """
         with self._lock:
             self._write(b"?")
             deadline = time.monotonic() + self.reply_timeout
+            # a line whose end was lost is given up after this much silence
+            unfinished_wait = self.reply_timeout / (self.max_unreadable + 1)
+            unreadable: list[tuple[bytes, str]] = []
             while True:
-                reply = self._link.readline(max(deadline - time.monotonic(), 0.0))
-                if reply is None:
-                    raise self._link._lost(f"no status report within {self.reply_timeout:g} s")
-                if reply.startswith("<"):
-                    report = parse_status(reply, len(self.axes))
-                    self._remember(report)
-                    return report
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    raise self._no_report(unreadable)
+                raw = self._link.readline_raw(min(remaining, unfinished_wait))
+                if raw is None:
+                    if self._link.pending and time.monotonic() < deadline:
+                        self._unreadable(unreadable, self._link.drop_pending(),
+                                         "a line without its end")
+                    continue
+                reply = decode_line(raw)
                 if reply == "ok":  # a late ok of an earlier line: harmless
                     continue
-                self._handle_push(reply)
+                if reply.startswith("<"):
+                    try:
+                        report = self._parse(reply)
+                    except _AxesMismatch:
+                        raise
+                    except ProtocolError as error:
+                        self._unreadable(unreadable, raw, error.message)
+                        continue
+                    self._remember(report)
+                    return report
+                if reply.startswith(("ALARM:", "Grbl ", "[")) or reply == "":
+                    self._handle_push(reply)
+                    continue
+                self._unreadable(unreadable, raw, "not a status report")
+
+    def _unreadable(self, seen: list[tuple[bytes, str]], raw: bytes, reason: str) -> None:
+        """Log an unreadable reply; fault after ``max_unreadable`` in a row, else poll again."""
+        seen.append((raw, reason))
+        logger.warning("stage: unreadable status report %r (%s); %d in a row", raw, reason,
+                       len(seen))
+        if len(seen) >= self.max_unreadable:
+            raise ProtocolError(
+                f"{len(seen)} status reports in a row were unreadable, the last {raw!r} "
+                f"({reason}): the serial link garbles data", device="stage",
+                check=_GARBLE_CHECK)
+        self._write(b"?")
+
+    def _no_report(self, seen: list[tuple[bytes, str]]) -> Exception:
+        if not seen:
+            return self._link._lost(f"no status report within {self.reply_timeout:g} s")
+        raw, reason = seen[-1]
+        return ProtocolError(
+            f"no readable status report within {self.reply_timeout:g} s: {len(seen)} "
+            f"unreadable, the last {raw!r} ({reason})", device="stage", check=_GARBLE_CHECK)
 
     # --- the Stage protocol ---------------------------------------------------------------
 
     def position(self) -> np.ndarray:
+        """Poll the controller and return the work position (m, m, rad).
+
+        Returns
+        -------
+        ndarray
+            ``[x, y, yaw]``.
+        """
         self.status()
         assert self._last is not None
         return self._last.copy()
@@ -342,6 +501,13 @@ class GrblStage:
         return None if self._last is None else self._last.copy()
 
     def state(self) -> str:
+        """Poll the controller and return its state word (``Idle``, ``Run``, ``Hold`` …).
+
+        Returns
+        -------
+        str
+            The machine state.
+        """
         return self.status().state
 
     def home(self) -> None:
@@ -355,19 +521,64 @@ class GrblStage:
         self.command("$X")
 
     def planned_duration(self, target: np.ndarray, feed: float) -> float:
-        """Duration of the move at ``feed``: XY path / feed, at least yaw / max_yaw_rate, s."""
+        """Duration of the move at ``feed``: XY path / feed, at least yaw / max_yaw_rate, s.
+
+        Parameters
+        ----------
+        target : ndarray
+            ``[x, y, yaw]`` in m, m, rad.
+        feed : float
+            XY feed, m/s.
+
+        Returns
+        -------
+        float
+            Seconds.
+        """
         current = self._last if self._last is not None else self.position()
         path = float(np.hypot(*(target[:2] - current[:2])))
         turn = abs(float(target[2] - current[2]))
         return max(path / feed, turn / self.max_yaw_rate, 1e-3)
 
     def move_line(self, target: np.ndarray, duration: float) -> str:
-        """The G-code block of a move to ``target`` (m, m, rad) lasting ``duration`` s."""
+        """The G-code block of a move to ``target`` (m, m, rad) lasting ``duration`` s.
+
+        Parameters
+        ----------
+        target : ndarray
+            ``[x, y, yaw]`` in m, m, rad.
+        duration : float
+            Seconds (sent as an inverse-time feed).
+
+        Returns
+        -------
+        str
+            The G-code line.
+        """
         x, y, yaw = target
         return (f"G90 G21 G93 G1 X{1000.0 * x:.3f} Y{1000.0 * y:.3f} "
                 f"{self.yaw_axis}{math.degrees(yaw):.3f} F{60.0 / duration:.4f}")
 
     def move_to(self, x: float, y: float, yaw: float, feed: float) -> None:
+        """Move to a pose and return once the controller is idle there.
+
+        Parameters
+        ----------
+        x, y : float
+            Target position, m.
+        yaw : float
+            Target yaw, rad.
+        feed : float
+            XY feed, m/s.
+
+        Raises
+        ------
+        TargetNotReachedError
+            Idle away from the target (two consecutive reports agreeing), or still moving at
+            the deadline.
+        StageError, StageAlarm
+            Rejected, halted by a feed hold, or an alarm.
+        """
         target, feed = check_move(x, y, yaw, feed)
         with self._lock:
             self._held.clear()
@@ -375,6 +586,7 @@ class GrblStage:
             self.command(self.move_line(target, duration))
             accepted = time.monotonic()
             deadline = accepted + self.move_timeout_factor * duration + self.move_timeout_margin
+            misses = 0
             while True:
                 report = self._wait_idle(deadline)
                 assert self._last is not None
@@ -382,9 +594,14 @@ class GrblStage:
                 turn = abs(float(self._last[2] - target[2]))
                 reached = error <= self.position_tolerance and turn <= self.yaw_tolerance
                 # GRBL answers 'ok' once the block is planned; the cycle starts a moment later,
-                # so an Idle report right after it may predate the motion: look again briefly
-                if reached or time.monotonic() - accepted > self.start_grace:
+                # so an Idle report right after it may predate the motion: look again briefly;
+                # after that, a second report must agree (a garbled digit is not a lost step)
+                if reached:
                     break
+                if time.monotonic() - accepted > self.start_grace:
+                    misses += 1
+                    if misses >= 2:
+                        break
                 time.sleep(self.poll_interval)
             if not reached:
                 raise TargetNotReachedError(
@@ -427,7 +644,13 @@ class GrblStage:
         self._write(b"~")
 
     def reset(self, timeout: float | None = None) -> None:
-        """Soft reset (Ctrl-X); waits for the banner. During motion GRBL raises ALARM:3."""
+        """Soft reset (Ctrl-X); waits for the banner. During motion GRBL raises ALARM:3.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait for the banner (default ``reply_timeout``).
+        """
         with self._lock:
             logger.warning("stage: soft reset")
             self._write(b"\x18")
@@ -446,12 +669,86 @@ class GrblStage:
                 raise alarm
 
     def describe(self) -> dict:
+        """The adapter's settings for run records.
+
+        Returns
+        -------
+        dict
+            Driver, port and the axis letters in use.
+        """
         return {"driver": "grbl", "port": self.port_name, "yaw_axis": self.yaw_axis,
                 "axes": self.axes}
 
     def close(self) -> None:
+        """Close the serial port (never raises)."""
         logger.info("stage: closing %s", self.port_name)
         self._link.close()
+
+
+class _AxesMismatch(ProtocolError):
+    """The board's axes and the ``axes``/``yaw_axis`` settings disagree (not a garbled line)."""
+
+    kind = "protocol"
+
+
+def _check_axes(axes: str, yaw_axis: str) -> tuple[str, str]:
+    """Validate the axis settings before connecting; ``"auto"`` stays ``"auto"``."""
+    if not isinstance(axes, str):
+        raise ParameterError("axes", axes, 'must be "auto" or axis letters such as "XYZ"')
+    if not isinstance(yaw_axis, str):
+        raise ParameterError("yaw_axis", yaw_axis, 'must be "auto" or one axis letter')
+    axes = "auto" if axes.strip().lower() == "auto" else axes.strip().upper()
+    yaw = "auto" if yaw_axis.strip().lower() == "auto" else yaw_axis.strip().upper()
+    if axes != "auto" and (len(set(axes)) != len(axes) or not {"X", "Y"} <= set(axes)
+                           or not set(axes) <= set(AXIS_ORDER) or len(axes) < 3):
+        raise ParameterError("axes", axes, 'must be "auto" or distinct axis letters of '
+                             f"{AXIS_ORDER} including X, Y and a yaw axis")
+    if yaw != "auto":
+        letters = axes if axes != "auto" else AXIS_ORDER
+        if len(yaw) != 1 or yaw not in letters or yaw in "XY":
+            raise ParameterError("yaw_axis", yaw,
+                                 f'must be "auto" or one of {letters} other than X, Y')
+    return axes, yaw
+
+
+def _default_yaw(axes: str) -> str:
+    return "A" if "A" in axes else "Z" if "Z" in axes else next(a for a in axes if a not in "XY")
+
+
+def _match_axes(count: int, axes: str, yaw: str, raw: str) -> tuple[str, str]:
+    """The axis letters for a board reporting ``count`` positions, given the settings.
+
+    Raises
+    ------
+    _AxesMismatch
+        The settings name other axes than the board has; the message says what to set.
+    """
+    board = AXIS_ORDER[:count]
+    if count < 3 or count > len(AXIS_ORDER):
+        raise _AxesMismatch(
+            f"the controller reports {count} axes in {raw!r}; the stage needs X, Y and a yaw "
+            "axis", device="stage", check="that the port is the gantry's motion controller")
+    if axes == "auto":
+        axes = board
+    elif len(axes) != count:
+        fix = f'axes = "{board}"'
+        if (_default_yaw(axes) if yaw == "auto" else yaw) not in board:
+            fix += f' and yaw_axis = "{_default_yaw(board)}"'
+        raise _AxesMismatch(
+            f"the controller reports {count} axes ({' '.join(board)}) in {raw!r}, but "
+            f'axes = "{axes}" names {len(axes)}: set {fix} (GrblStage arguments, or [stage] '
+            'in the rig configuration), or leave them "auto"', device="stage",
+            check=f"set {fix}, or leave axes and yaw_axis at \"auto\"")
+    if yaw == "auto":
+        yaw = _default_yaw(axes)
+    elif yaw not in axes:
+        fix = f'yaw_axis = "{_default_yaw(axes)}"'
+        raise _AxesMismatch(
+            f'yaw_axis = "{yaw}" but the controller reports {count} axes ({" ".join(axes)}) '
+            f"in {raw!r}: set {fix} (GrblStage argument, or [stage] in the rig "
+            'configuration), or leave it "auto"', device="stage",
+            check=f"set {fix}, or leave yaw_axis at \"auto\"")
+    return axes, yaw
 
 
 def _code(line: str) -> int | None:
