@@ -19,6 +19,13 @@ _MODELS = ("wall", "tunnel", "arena", "bem")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``image`` command to the CLI.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The top-level parser's sub-commands.
+    """
     parser = subparsers.add_parser(
         "image",
         help="electric image of an environment at one or more poses",
@@ -57,11 +64,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="largest boundary panel (m), default 0.01")
     bem.add_argument("--depth", type=float, metavar="H",
                      help="finite water depth (m) with insulating surface and floor (2.5d)")
+    bem.add_argument("--scene-model", default="direct", metavar="{fast,direct}",
+                     help="direct (default): one boundary-element solve per image; fast: the "
+                          "tabulated model of the scene (built on first use and cached, "
+                          "`electrolocation scene build`)")
     sensor_arguments(parser)
     parser.set_defaults(handler=run)
 
 
 def _bem(args: argparse.Namespace):
+    from .._validation import check_choice
     from ..errors import ParameterError
     from ..field.bem import BemModel
     from ..scene import load_scene
@@ -73,9 +85,26 @@ def _bem(args: argparse.Namespace):
     if args.scene is None:
         raise ParameterError("--scene", None, "--model bem needs --scene FILE_OR_NAME")
     scene = load_scene(args.scene)
+    kind = check_choice("--scene-model", getattr(args, "scene_model", "direct"),
+                        ("fast", "direct"))
+    if kind == "fast":
+        from ..field.fast import scene_model
+
+        if args.electrodes != "ring":
+            raise ParameterError("--electrodes", args.electrodes,
+                                 "the fast scene model tabulates the ring sensor only")
+        model = scene_model(scene, sensor_from_args(args), dimension=args.dimension,
+                            panel_size=args.panel_size, depth=args.depth, progress=True)
+        return model, {
+            "scene": scene.name, "scene_source": args.scene, "scene_model": "fast",
+            "dimension": args.dimension, "electrodes": "ring", "panel_size": args.panel_size,
+            "depth": args.depth, "frequency": scene.frequency,
+            "material_set": scene.material_set, "cells": len(model.table.leaf_lo),
+            "nodes": len(model.table.node_values), "key": model.key,
+        }
     model = BemModel(scene, dimension=args.dimension, electrodes=args.electrodes,
                      panel_size=args.panel_size, depth=args.depth)
-    return model, {
+    return model, {"scene_model": "direct",
         "scene": scene.name, "scene_source": args.scene, "dimension": model.dimension,
         "electrodes": model.electrodes, "panel_size": args.panel_size,
         "depth": args.depth, "frequency": scene.frequency,
@@ -120,7 +149,9 @@ def run(args: argparse.Namespace) -> int:
     model, parameters = _model(args)
     poses = np.array(args.pose, dtype=float)
     extra = {}
-    if args.model == "bem":
+    if args.model == "bem" and parameters.get("scene_model") == "fast":
+        images = model.image(sensor, poses)
+    elif args.model == "bem":
         from ..field.bem import in_phase
 
         complex_image = model.complex_image(sensor, poses)
@@ -148,7 +179,11 @@ def run(args: argparse.Namespace) -> int:
         )
         return 0
     header = ["k", "gamma (deg)"] + [f"pose {i + 1} (mV)" for i in range(len(poses))]
-    if args.model == "bem":
+    if args.model == "bem" and parameters["scene_model"] == "fast":
+        print(f"bem image of scene {parameters['scene']!r} ({parameters['dimension']}, fast "
+              f"model: {parameters['cells']} cells, {parameters['nodes']} nodes): amplitude "
+              "(in-phase) image")
+    elif args.model == "bem":
         print(f"bem image of scene {parameters['scene']!r} ({parameters['dimension']}, "
               f"{parameters['electrodes']} electrodes, {parameters['panels']} panels, "
               f"{parameters['wavenumbers']} wavenumbers): amplitude (in-phase) image")
