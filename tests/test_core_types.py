@@ -89,10 +89,13 @@ def test_table_4_2_conversion_matches_loss_tangent():
     wood = TABLE_4_2["wood"]
     omega = 2 * np.pi * 100.0
     assert wood.conductivity == pytest.approx(omega * VACUUM_PERMITTIVITY * 5.0 * 0.04)
-    # the PHYSICS.md remark: Table 4.2 water is nearly loss-free; wood/water contrast ~ 0.0625
+    # κ = γ_wood / γ_water with γ = σ + jωε = ωε₀ ε_r (tan δ + j): from Table 4.2's (ε_r, tan δ)
+    # pairs, wood (5, 0.04) and water (80, 5.542e-8), ε₀ and ω cancel; Table 4.2's water is
+    # nearly loss-free, so κ ≈ (5/80)(1 − 0.04j) = 0.0625 − 0.0025j (docs/physics.md)
     kappa = wood.contrast(TABLE_4_2["water"], 100.0)
-    assert kappa.real == pytest.approx(0.0625, rel=1e-3)
-    assert kappa.imag == pytest.approx(-0.0025, rel=2e-2)
+    expected = 5.0 * (0.04 + 1j) / (80.0 * (5.542e-8 + 1j))
+    assert kappa == pytest.approx(expected, rel=1e-12)
+    assert abs(kappa - (0.0625 - 0.0025j)) < 1e-6
 
 
 def test_unknown_material_suggests_nearest():

@@ -55,8 +55,10 @@ def test_malformed_pose_names_the_option(capsys, pose):
     assert "--pose" in capsys.readouterr().err
 
 
-def test_figures_ch2_writes_pngs(tmp_path):
+def test_figures_ch2_writes_pngs(tmp_path, check_png):
+    # what the figures draw is tested on image_variation itself (tests/plots)
     assert main(["figures", "ch2", "--out", str(tmp_path)]) == 0
-    for name in ("fig2_5_wall.png", "fig2_7_tunnel.png"):
-        data = (tmp_path / name).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+    names = ["fig2_5_wall.png", "fig2_7_tunnel.png"]
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == names
+    for name in names:
+        check_png(tmp_path / name)

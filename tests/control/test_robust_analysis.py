@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from electrolocation.control.feedback import Gains, real_root_gains
-from electrolocation.control.robust import (
+from electrolocation.errors import ParameterError
+from electrolocation.jobs.robust import (
     EQ_3_13,
     THESIS_GAINS,
     THESIS_SPEED,
@@ -15,7 +16,6 @@ from electrolocation.control.robust import (
     analyse_robustness,
     fit_elements,
 )
-from electrolocation.errors import ParameterError
 
 
 def test_designed_c_has_the_text_structure_and_far_field_exponents():
@@ -31,7 +31,7 @@ def test_designed_c_has_the_text_structure_and_far_field_exponents():
             assert fit.reference is not None
 
 
-def test_thesis_source_and_exact_fits():
+def test_thesis_source_and_exact_fits(closed_form_peak):
     source = ThesisC()
     widths = np.linspace(0.1, 0.2, 5)
     report = analyse_robustness(source, widths, 0.15, THESIS_SPEED, Gains(*THESIS_GAINS),
@@ -41,11 +41,16 @@ def test_thesis_source_and_exact_fits():
         assert item.fit.exponent == pytest.approx(exponent, rel=1e-9)
         assert item.fit.coefficient == pytest.approx(coefficient, rel=1e-8)
         assert item.exponent_agrees
-    np.testing.assert_allclose(report.model.weights, [-5.14, -5.16, -6.96, -7.22])
+    # the weights are the fitted exponents, here Eq. 3.13's (the source is exact power laws)
+    expected = [EQ_3_13[(item.element.row_name, item.element.state)][1] for item in report.fits]
+    np.testing.assert_allclose(report.model.weights, expected, rtol=1e-9)
     payload = report.to_dict()
     json.dumps(payload, allow_nan=False)  # strict JSON: no NaN
     assert payload["margins"]["simulated"] is None
-    assert payload["mu_peak"] == pytest.approx(7.2941, abs=1e-3)  # a_m = 0.15 m
+    # a_m = 0.15 m: μ_peak from the rank-one closed form of this loop (tests/control/conftest.py)
+    peak, frequency = closed_form_peak(report.model, THESIS_SPEED, Gains(*THESIS_GAINS))
+    assert payload["mu_peak"] == pytest.approx(peak, rel=1e-6)
+    assert payload["mu_peak_frequency"] == pytest.approx(frequency, rel=1e-3)
 
 
 def test_designed_report_is_consistent():

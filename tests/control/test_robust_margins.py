@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from electrolocation.control.feedback import Gains, real_root_gains
-from electrolocation.control.robust import (
+from electrolocation.errors import ParameterError
+from electrolocation.jobs.robust import (
     EQ_3_13,
     THESIS_GAINS,
     THESIS_SPEED,
@@ -18,7 +19,6 @@ from electrolocation.control.robust import (
     sampled_loop_matrix,
     significant_elements,
 )
-from electrolocation.errors import ParameterError
 
 A_M = 0.1524  # the text's 6-inch half-width, in metres
 
@@ -30,19 +30,6 @@ def thesis_model(a_m=A_M, weights=None):
     if weights is None:
         weights = [EQ_3_13[(e.row_name, e.state)][1] for e in elements]
     return UncertaintyModel(c_m, elements, np.array(weights, dtype=float), a_m)
-
-
-def closed_form_mu(model, speed, gains, omega):
-    """μ(ω) = (k β_y + c β_θ ω) / |k − ω² + j c ω| for the rank-one M of a one-input loop."""
-    beta = []
-    for column in (0, 1):
-        picks = [(model.nominal[e.row, e.column], w)
-                 for e, w in zip(model.elements, model.weights, strict=True)
-                 if e.column == column]
-        c2 = np.array([c * c for c, _ in picks])
-        beta.append(np.sum(c2 * np.abs([w for _, w in picks])) / np.sum(c2))
-    k, c = -speed * gains.k_y, -gains.k_theta
-    return (k * beta[0] + c * beta[1] * omega) / np.abs(k - omega**2 + 1j * c * omega)
 
 
 def test_element_form_is_i_plus_w_delta_times_c_m(rng):
@@ -68,7 +55,7 @@ def test_interconnection_matches_direct_formula():
         assert np.linalg.matrix_rank(direct, tol=1e-9 * np.abs(direct).max()) == 1
 
 
-def test_mu_matches_rank_one_closed_form_and_worst_delta_destabilises():
+def test_mu_matches_rank_one_closed_form_and_worst_delta_destabilises(closed_form_mu):
     model = thesis_model()
     gains, speed = Gains(*THESIS_GAINS), THESIS_SPEED
     margin = complex_independent_margin(speed, gains, model)
@@ -90,7 +77,7 @@ def test_mu_matches_rank_one_closed_form_and_worst_delta_destabilises():
     assert distance < 1e-7 * max(1.0, margin.peak_frequency)
 
 
-def test_thesis_figure_comparison():
+def test_thesis_figure_comparison(closed_form_peak):
     """Why `--thesis-c` gives 13.71 % and not the text's 13.63 % (docs/robustness.md).
 
     M is rank one, so μ has the closed form above and the D-scaling bound is exact: there is
@@ -101,13 +88,20 @@ def test_thesis_figure_comparison():
     """
     model = thesis_model()
     as_printed = complex_independent_margin(THESIS_SPEED, Gains(*THESIS_GAINS), model)
-    assert as_printed.mu_peak == pytest.approx(7.2938, abs=5e-4)
-    assert as_printed.margin == pytest.approx(0.1371, abs=5e-5)
-    assert abs(as_printed.margin - 0.1363) > 7e-4  # a real difference, not rounding
+    # the package's μ (D-scaling bound on a frequency grid) against the closed form's maximum
+    peak, frequency = closed_form_peak(model, THESIS_SPEED, Gains(*THESIS_GAINS))
+    assert as_printed.mu_peak == pytest.approx(peak, rel=1e-6)
+    assert as_printed.peak_frequency == pytest.approx(frequency, rel=1e-3)
+    assert as_printed.margin == pytest.approx(1.0 / peak, rel=1e-6)
+    text_margin = 0.1363  # §3.5.1's 13.63 % (μ = 7.3393)
+    assert abs(as_printed.margin - text_margin) > 7e-4  # a real difference, not rounding
     inches = complex_independent_margin(6.0, Gains(*THESIS_GAINS), model)
-    assert inches.margin == pytest.approx(0.1318, abs=1e-4)
+    assert inches.mu_peak == pytest.approx(closed_form_peak(model, 6.0, Gains(*THESIS_GAINS))[0],
+                                           rel=1e-6)
     swapped = complex_independent_margin(THESIS_SPEED, Gains(-40.0, -20.0), model)
-    assert swapped.mu_peak == pytest.approx(7.3393, rel=1e-3)
+    assert swapped.mu_peak == pytest.approx(
+        closed_form_peak(model, THESIS_SPEED, Gains(-40.0, -20.0))[0], rel=1e-6)
+    assert swapped.mu_peak == pytest.approx(7.3393, rel=1e-3)  # the text's μ, §3.5.1
     assert round(100 * swapped.margin, 2) in (13.62, 13.63)
     # only the ratio −U K_y / K_θ² matters: scale K_θ by s and K_y by s²
     scaled = complex_independent_margin(THESIS_SPEED, Gains(-20.0 * 9.0, -40.0 * 3.0), model)

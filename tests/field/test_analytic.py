@@ -19,21 +19,69 @@ def _random_tunnel_poses(rng, n, half_width, margin=0.01):
     return Pose(rng.uniform(-1, 1, n), rng.uniform(-reach, reach, n), rng.uniform(-np.pi, np.pi, n))
 
 
-def brute_force_tunnel(model: Tunnel, pose, orders: int = 20000) -> np.ndarray:
-    """Independent reference: the image series summed directly to ``orders`` per side."""
-    receptors = SENSOR.receptor_positions(pose)
+SIGNS = {"conductor": -1.0, "insulator": 1.0}  # grounded: opposite-sign images; insulating: same
+
+
+def _reflected_images(y, half_width, upper, lower, reflections):
+    """Images of charges at heights ``y`` in walls at ``y = ±a``, built from the physics alone.
+
+    An image in one wall is reflected again in the other, so the images are the chains of
+    successive reflections that start at the upper wall (``y → 2a − y``) or at the lower one
+    (``y → −2a − y``); each reflection multiplies the charge by that wall's sign. Returns the
+    heights, shape ``(2·reflections, J)``, and signs, shape ``(2·reflections,)``, of every image
+    made by 1 … ``reflections`` reflections (the real charges themselves are not included).
+    """
+    heights, signs = [], []
+    for first in ("upper", "lower"):
+        height, sign, wall = np.array(y, dtype=float), 1.0, first
+        for _ in range(reflections):
+            if wall == "upper":
+                height, sign, wall = 2 * half_width - height, sign * SIGNS[upper], "lower"
+            else:
+                height, sign, wall = -2 * half_width - height, sign * SIGNS[lower], "upper"
+            heights.append(height)
+            signs.append(sign)
+    return np.array(heights), np.array(signs)
+
+
+def direct_image_sum(pose, half_width, upper, lower, reflections, points=None):
+    """Potential (V) of the images truncated at ``reflections`` per chain, at the receptors (or
+    at ``points``), summed charge by charge as ``q / (4π σ r)``."""
+    where = SENSOR.receptor_positions(pose) if points is None else np.asarray(points)
     charges = SENSOR.electrode_positions(pose)
-    q = SENSOR.electrode_currents
-    total = np.zeros(SENSOR.receptors)
-    for mirror, offset, period, sign, skip in model._families():
-        orders_l = np.arange(-orders, orders + 1)
-        if skip:
-            orders_l = orders_l[orders_l != 0]
-        dx = charges[:, 0][None, :] - receptors[:, 0][:, None]
-        image_y = mirror * charges[:, 1][None, :] + offset + period * orders_l[:, None]
-        dy = image_y[None, :, :] - receptors[:, 1][:, None, None]
-        total += sign * np.sum(q / np.sqrt(dx[:, None, :] ** 2 + dy**2), axis=(1, 2))
-    return total / (4 * np.pi * SIGMA)
+    heights, signs = _reflected_images(charges[:, 1], half_width, upper, lower, reflections)
+    dx = charges[None, None, :, 0] - where[None, :, None, 0]
+    dy = heights[:, None, :] - where[None, :, None, 1]
+    terms = signs[:, None, None] * SENSOR.electrode_currents / np.hypot(dx, dy)
+    return terms.sum(axis=(0, 2)) / (4 * np.pi * SIGMA)
+
+
+def _expected_order(upper, lower):
+    """Order p of the truncation error ~ n⁻ᵖ of the direct image sum.
+
+    Every image is a copy of the sensor's neutral, dipole-free charge set, so its potential falls
+    off like D⁻³ and the tail beyond n images sums to ~n⁻². Between a pair of insulating walls all
+    images have one sign and that is the rate; when a conductor is involved, consecutive images
+    2a apart carry opposite signs and cancel to leading order, leaving ~n⁻³.
+    """
+    return 2.0 if upper == lower == "insulator" else 3.0
+
+
+def reference_tunnel(pose, half_width=0.15, upper="conductor", lower="conductor", n=1000):
+    """Richardson-extrapolated direct image sum and a bound on its error, both in volts.
+
+    The sums at ``n``, ``2n`` and ``4n`` reflections confirm the expected order p (the ratio of
+    successive differences is 2ᵖ) before their limit is extrapolated.
+    """
+    s1, s2, s4 = (direct_image_sum(pose, half_width, upper, lower, k * n) for k in (1, 2, 4))
+    ratio = np.max(np.abs(s2 - s1)) / np.max(np.abs(s4 - s2))
+    p = _expected_order(upper, lower)
+    assert abs(np.log2(ratio) - p) < 0.15, (upper, lower, ratio)
+    coarse = s2 + (s2 - s1) / (2**p - 1)
+    reference = s4 + (s4 - s2) / (2**p - 1)
+    # the extrapolation removes the n⁻ᵖ term; the change between the two extrapolations bounds
+    # what remains of the finer one (its residual falls off faster than n⁻ᵖ)
+    return reference, np.max(np.abs(reference - coarse))
 
 
 def test_models_satisfy_the_protocol():
@@ -155,6 +203,37 @@ def test_centred_tunnel_image_has_no_sine_harmonics(boundary):
     assert abs(np.sum(image * np.cos(2 * gamma))) > 1e-3 * scale
 
 
+@pytest.mark.parametrize("walls", [("conductor", "conductor"), ("insulator", "insulator"),
+                                   ("conductor", "insulator")])
+def test_tunnel_images_have_the_tunnels_symmetries(walls):
+    """The tunnel is invariant under translation along x and under the reflection x → −x; a
+    sensor on the centre line at θ = 0 is also mirrored by y → −y when both walls are equal.
+    Each reflection maps receptor k (angle γ) onto receptor −k (angle −γ)."""
+    model = Tunnel(0.15, upper=walls[0], lower=walls[1], rtol=1e-12)
+    mirror = (-np.arange(SENSOR.receptors)) % SENSOR.receptors
+    # x → −x maps heading θ onto π − θ: a sensor facing across the tunnel maps onto itself
+    for y in (-0.06, 0.0, 0.09):
+        image = model.image(SENSOR, Pose(0.0, y, np.pi / 2))
+        np.testing.assert_allclose(image[mirror], image, rtol=1e-10)
+        np.testing.assert_allclose(model.image(SENSOR, Pose(0.37, y, np.pi / 2)), image,
+                                   rtol=1e-10)
+    centred = model.image(SENSOR, Pose(0.0, 0.0, 0.0))
+    if walls[0] == walls[1]:
+        np.testing.assert_allclose(centred[mirror], centred, rtol=1e-10)
+    else:  # the conductor above and the insulator below: no up-down symmetry
+        assert np.max(np.abs(centred[mirror] - centred)) > 1e-3 * np.max(np.abs(centred))
+
+
+@pytest.mark.parametrize("y", [-0.08, 0.0, 0.05, 0.1])
+def test_conducting_walls_raise_the_image_and_insulating_walls_lower_it(y):
+    """Each receptor (a sink) is nearest its own images: the conductor's are sources (a positive
+    image), the insulator's sinks (negative), as for the single wall where they are exact
+    opposites."""
+    pose = Pose(0.0, y, 0.4)
+    assert np.all(Tunnel(0.15, boundary="conductor").image(SENSOR, pose) > 0)
+    assert np.all(Tunnel(0.15, boundary="insulator").image(SENSOR, pose) < 0)
+
+
 def test_image_peaks_towards_the_nearer_wall_and_grows():
     model = Tunnel(0.15)
     images = model.image(SENSOR, Pose(0.0, np.array([0.02, 0.05, 0.08]), 0.0))
@@ -200,24 +279,57 @@ def test_tunnel_series_meets_its_tolerance(rng, walls):
     poses = _random_tunnel_poses(rng, 6, 0.15, margin=0.002)
     result = model.evaluate(SENSOR, poses)
     for i in range(6):
-        reference = brute_force_tunnel(model, poses[i])
-        error = np.max(np.abs(result.image[i] - reference)) / np.max(np.abs(reference))
+        reference, bound = reference_tunnel(poses[i], 0.15, *walls)
+        scale = np.max(np.abs(reference))
+        assert bound < 1e-3 * rtol * scale  # the reference is good enough to judge rtol
+        error = np.max(np.abs(result.image[i] - reference)) / scale
         assert error <= rtol
         # the reported estimate bounds the true error
         assert error <= result.error_estimate[i] + 1e-9
         assert result.error_estimate[i] <= rtol
 
 
+@pytest.mark.parametrize(
+    "walls",
+    [("conductor", "conductor"), ("insulator", "insulator"), ("insulator", "conductor")],
+)
+def test_tunnel_potential_off_the_receptors_matches_the_direct_sum(walls):
+    """The image potential anywhere inside (the symmetric fast paths do not apply there)."""
+    pose = Pose(0.1, 0.03, -0.7)
+    points = np.array([[0.0, 0.0], [0.2, -0.1], [-0.3, 0.12], [0.1, 0.14]])
+    model = Tunnel(0.15, upper=walls[0], lower=walls[1], rtol=1e-10)
+    ours = model.image_potential(SENSOR, pose, points)
+    s2, s4 = (direct_image_sum(pose, 0.15, *walls, n, points) for n in (2000, 4000))
+    p = _expected_order(*walls)
+    reference = s4 + (s4 - s2) / (2**p - 1)
+    np.testing.assert_allclose(ours, reference, rtol=0, atol=1e-8 * np.max(np.abs(reference)))
+
+
+def test_wall_image_is_the_single_mirrored_charge_set(rng):
+    """One wall on y = 0: every electrode has one image at (x, −y) of the wall's sign."""
+    for boundary, sign in SIGNS.items():
+        for _ in range(5):
+            pose = Pose(rng.uniform(-1, 1), rng.uniform(0.04, 0.5), rng.uniform(-np.pi, np.pi))
+            receptors = SENSOR.receptor_positions(pose)
+            charges = SENSOR.electrode_positions(pose)
+            distance = np.hypot(receptors[:, None, 0] - charges[None, :, 0],
+                                receptors[:, None, 1] + charges[None, :, 1])
+            expected = sign * (SENSOR.electrode_currents / distance).sum(-1) / (4 * np.pi * SIGMA)
+            np.testing.assert_allclose(Wall(boundary).image(SENSOR, pose), expected, rtol=1e-12)
+
+
 def test_tunnel_series_converges_monotonically():
-    model = Tunnel(0.15, boundary="insulator")
     pose = Pose(0.0, -0.06, 0.5)
-    reference = brute_force_tunnel(model, pose)
+    model = Tunnel(0.15, boundary="insulator")
+    reference, bound = reference_tunnel(pose, 0.15, "insulator", "insulator")
+    scale = np.max(np.abs(reference))
+    assert bound < 1e-9 * scale
     errors = [
         np.max(np.abs(model.evaluate(SENSOR, pose, terms=terms).image - reference))
         for terms in range(1, 6)
     ]
     assert all(later < earlier for earlier, later in itertools.pairwise(errors))
-    assert errors[-1] < 1e-8 * np.max(np.abs(reference))
+    assert errors[-1] < 1e-8 * scale
 
 
 def test_tighter_tolerance_uses_more_terms():
@@ -230,12 +342,13 @@ def test_tighter_tolerance_uses_more_terms():
 # --- cross-checks between models -------------------------------------------------------------
 
 
-def test_wide_tunnel_near_one_wall_approaches_the_single_wall():
+@pytest.mark.parametrize("boundary", ["conductor", "insulator"])
+def test_wide_tunnel_near_one_wall_approaches_the_single_wall(boundary):
     a = 20.0
-    tunnel = Tunnel(a).image(SENSOR, Pose(0.0, a - 0.08, 0.3))
+    tunnel = Tunnel(a, boundary=boundary).image(SENSOR, Pose(0.0, a - 0.08, 0.3))
     # the tunnel wall at y = +a seen from y = a - 0.08 is the wall on y = 0 seen from 0.08,
     # mirrored (heading -0.3, receptor order reversed)
-    wall = Wall().image(SENSOR, Pose(0.0, 0.08, -0.3))[(-np.arange(16)) % 16]
+    wall = Wall(boundary).image(SENSOR, Pose(0.0, 0.08, -0.3))[(-np.arange(16)) % 16]
     np.testing.assert_allclose(tunnel, wall, rtol=2e-4)
 
 

@@ -1,7 +1,5 @@
 """Steady-state trajectories (Algorithm 2, §4.3.2) and the reference measured against them."""
 
-import warnings
-
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -74,8 +72,10 @@ def test_mixed_tunnel_offset_towards_the_insulating_wall():
     def lateral(y):
         return estimator(model.image(sensor, np.array([[0.0, y, 0.0]])))[0, 0]
 
-    expected = brentq(lateral, -0.2, 0.2, xtol=1e-12)
-    assert expected == pytest.approx(-0.0183, abs=2e-4)
+    expected = brentq(lateral, -0.2, 0.2, xtol=1e-12)  # an independent root of ŷ(y) = 0
+    assert expected < -0.005  # towards the insulating (lower) wall, clearly off the centre line
+    # docs/physics.md records this offset as −18.3 mm in the 1 m tunnel: to its last digit
+    assert expected == pytest.approx(-0.0183, abs=5e-5)
     assert len(result.branches) == 1
     np.testing.assert_allclose(result.branches[0].y, expected, atol=1e-6)
     np.testing.assert_allclose(result.branches[0].theta, 0.0, atol=1e-6)
@@ -195,18 +195,14 @@ def cylinder_model():
     tunnel = plates_tunnel(0.25, length=0.6)
     cylinder = circle((0.0, 0.0), 0.03, PRESETS["aluminium"], "cylinder")
     scene = Scene((*tunnel.obstacles, cylinder), tunnel.water, tunnel.frequency, "cylinder")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        return BemModel(scene, panel_size=0.01)
+    return BemModel(scene, panel_size=0.01)
 
 
 def test_two_branches_either_side_of_a_cylinder(cylinder_model):
     sensor = RingSensor()
     estimator = design(Tunnel(half_width=0.25), sensor).estimator("designed")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # AccuracyWarning near the plates
-        result = steady_state_from_model(cylinder_model, sensor, estimator, [-0.02, 0.02],
-                                         lateral_range=(-0.2, 0.2), scan=11)
+    result = steady_state_from_model(cylinder_model, sensor, estimator, [-0.02, 0.02],
+                                     lateral_range=(-0.2, 0.2), scan=11)
     assert len(result.branches) == 2, result.report()
     left, right = sorted(result.branches, key=lambda b: -b.y[0])
     assert np.all(left.valid) and np.all(right.valid)
@@ -216,9 +212,7 @@ def test_two_branches_either_side_of_a_cylinder(cylinder_model):
     # the found points really are steady states
     poses = np.array([[x, b.y[k], b.theta[k]] for b in result.branches
                       for k, x in enumerate(result.stations)])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        q = estimator(cylinder_model.image(sensor, poses))
+    q = estimator(cylinder_model.image(sensor, poses))
     assert np.all(np.abs(q) <= 1e-3)
 
 

@@ -9,8 +9,7 @@ from scipy.optimize import brentq
 from electrolocation.errors import GeometryError, ParameterError, UnknownNameError
 from electrolocation.field.analytic import Tunnel
 from electrolocation.field.bem import BemModel
-from electrolocation.sensor import RingSensor
-from electrolocation.studies.mixed import (
+from electrolocation.jobs.studies.mixed import (
     MixedStudy,
     TunnelGeometry,
     conducting_design_estimator,
@@ -22,6 +21,7 @@ from electrolocation.studies.mixed import (
     settled_offset,
     wall_material,
 )
+from electrolocation.sensor import RingSensor
 
 # The tank tunnel at coarse panels (about 330 panels: well under a second to set up).
 COARSE_TANK = TunnelGeometry("tank tunnel", 0.115, 0.0375, 2.0, 0.08, 0.025)
@@ -38,13 +38,15 @@ def pairs():
 
 
 def test_analytic_mixed_tunnel_root_matches_the_reference_values():
-    # independent of the BEM: the root finder on the exact method of images
+    # independent of the BEM: the root finder on the exact method of images. The expected
+    # offsets are the ones docs/physics.md states (−18.3 mm in the 1 m tunnel, −3.7 mm in the
+    # 0.23 m tank tunnel), to the digits given there
     for a, radius, expected in ((0.5, 0.075, -0.0183), (0.115, 0.0375, -0.0037)):
         sensor = TunnelGeometry("t", a, radius, 3.0, 0.1, 0.01).sensor
         estimator = conducting_design_estimator(sensor, a)
         mixed = Tunnel(half_width=a, upper="conductor", lower="insulator")
         found = settled_offset(mixed, sensor, estimator, span=a - radius - 0.01)
-        assert found.offset == pytest.approx(expected, abs=1e-4)
+        assert found.offset == pytest.approx(expected, abs=5e-5)
         # the batched refinement agrees with Brent's method on the exact function
         def lateral(y, model=mixed, sensor=sensor, estimator=estimator):
             return estimator(model.image(sensor, (0.0, y, 0.0)))[0]
@@ -69,7 +71,8 @@ def test_conducting_tunnel_settles_on_the_centre_line(sweep):
 
 def test_bem_insulating_limit_matches_the_analytic_tunnel(sweep):
     index = int(np.flatnonzero(sweep.contrasts == 0.0)[0])
-    assert sweep.analytic_offset == pytest.approx(-0.0037, abs=1e-4)
+    # docs/physics.md records the perfect-insulator offset in the 0.23 m tank tunnel as −3.7 mm
+    assert sweep.analytic_offset == pytest.approx(-0.0037, abs=5e-5)
     assert sweep.offset[index] == pytest.approx(sweep.analytic_offset, abs=1e-4)
 
 
@@ -134,6 +137,25 @@ def test_table_and_figure(sweep, pairs):
     assert table.count("\n| 2 |") == 1
     figure = mixed_study_figure(study)
     assert len(figure.axes) == 6
+    # (A): the sweep's settled offsets y*/a against contrast, 0 and ∞ placed a decade beyond
+    # the finite contrasts on the log axis
+    ax_a, ax_b = figure.axes[:2]
+    assert ax_a.get_title().startswith("(A)") and ax_a.get_xscale() == "log"
+    offsets = ax_a.get_lines()[0]
+    np.testing.assert_allclose(offsets.get_ydata(), sweep.relative_offset)
+    finite = sweep.contrasts[np.isfinite(sweep.contrasts) & (sweep.contrasts > 0)]
+    x = offsets.get_xdata()
+    np.testing.assert_allclose(x[sweep.contrasts == 0.0], finite.min() / 10)
+    np.testing.assert_allclose(x[np.isinf(sweep.contrasts)], finite.max() * 10)
+    middle = np.isfinite(sweep.contrasts) & (sweep.contrasts > 0)
+    np.testing.assert_allclose(x[middle], sweep.contrasts[middle])
+    np.testing.assert_allclose(offsets.get_ydata(), sweep.offset / sweep.geometry.half_width)
+    # (B): ŷ(y) against y/a of the insulating lower wall, one curve per chosen contrast
+    y = sweep.lateral / sweep.geometry.half_width
+    insulator = int(np.flatnonzero(sweep.contrasts == 0.0)[0])
+    (curve,) = [line for line in ax_b.get_lines() if line.get_label() == "c = 0 (insulator)"]
+    np.testing.assert_allclose(curve.get_xydata(),
+                               np.column_stack([y, sweep.estimate[insulator, :, 0]]))
     figure.clear()
     with pytest.raises(ParameterError):
         mixed_study_figure(sweep)
