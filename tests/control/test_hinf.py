@@ -7,8 +7,6 @@ import sys
 import numpy as np
 import pytest
 
-pytest.importorskip("slycot")
-
 from electrolocation.control.feedback import plant, real_root_gains
 from electrolocation.control.hinf import HinfController, hinf_design
 from electrolocation.errors import DesignError
@@ -26,7 +24,8 @@ DT = 0.05
 
 @pytest.fixture(scope="module")
 def design():
-    """The default H∞ design at the tunnel's speed."""
+    """The default H∞ design at the tunnel's speed (needs slycot: skips only its users)."""
+    pytest.importorskip("slycot")
     return hinf_design(SPEED)
 
 

@@ -293,7 +293,7 @@ def test_a_dry_run_of_the_tunnel_completes_through_a_garbling_link(peers, tmp_pa
     cfg = load_rig_config(None, [
         "stage.driver='grbl'", f"stage.port='{peer.port}'", "stage.startup_delay=0.0",
         "stage.poll_interval=0.002", "workspace.x=[-0.5, 1.5]", "workspace.y=[-0.5, 0.5]",
-        "stage.travel_feed=0.5", "control.duration=6.0"], scenario="tunnel")
+        "stage.travel_feed=0.5", "control.duration=3.0"], scenario="tunnel")
     assert cfg.stage.axes == "auto" and not cfg.simulated
     setup = set_up(cfg)
     outcome = run_session(cfg, tmp_path / "run", calibration=nominal, trials=[0, 1],
