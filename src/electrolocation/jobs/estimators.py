@@ -32,7 +32,7 @@ from ..control.hinf import HinfController, HinfDesign, hinf_design
 from ..errors import ParameterError
 from ..estimation import ESTIMATOR_KINDS, ImageMap, make_estimator
 from ..estimation.scaled import ScaledUnscentedKalman, scaled_ukf
-from ..navigate import Navigator, SimulatedWorld, StaticEstimator, drive
+from ..navigate import Navigator, SimulatedWorld, StaticEstimator, control_steps, drive
 from ..noise import SensorNoise
 from ..results.metrics import trajectory_metrics
 from ..scenario import Scenario
@@ -421,7 +421,7 @@ def run_estimator_study(scenario: Scenario, *,
     parts = assemble(scenario)
     dt = scenario.simulation.control_period
     duration = check_positive("duration", duration or scenario.simulation.duration)
-    steps = max(1, round(duration / dt))
+    steps = control_steps(duration, dt)
     poses = np.asarray(initial_poses if initial_poses is not None
                        else scenario.simulation.initial_poses, dtype=float).reshape(-1, 3)
     speed = parts.vehicle.speed

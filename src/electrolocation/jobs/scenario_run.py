@@ -45,6 +45,7 @@ from .. import __version__
 from ..assembly import Assembly, assemble
 from ..errors import ConfigError
 from ..navigate._start import check_initial_poses
+from ..navigate.loop import control_steps
 from ..navigate.trajectories import Trajectories
 from ..results.dataset import trajectories_dataset
 from ..results.folder import ResultsFolder
@@ -112,7 +113,7 @@ def _memory_budget() -> int | None:
 def _plan_memory(scenario: Scenario, receptors: int) -> bool:
     """Whether to record images; raises ConfigError when the run cannot fit in memory."""
     sim = scenario.simulation
-    samples = max(1, round(sim.duration / sim.control_period)) + 1
+    samples = control_steps(sim.duration, sim.control_period) + 1
     count = len(sim.initial_poses)
     images = recording_bytes(samples, count, receptors) - recording_bytes(
         samples, count, receptors, images=False) <= IMAGE_LIMIT
@@ -202,7 +203,7 @@ def simulate_scenario(scenario: Scenario, *, progress: bool = False,
         record_images = _plan_memory(scenario, assembly.sensor.receptors)
         if on_ready is not None:
             on_ready(assembly)
-        samples = max(1, round(sim.duration / sim.control_period)) + 1
+        samples = control_steps(sim.duration, sim.control_period) + 1
         with tqdm(total=samples, desc=scenario.name, disable=not progress, delay=2.0,
                   unit="step", leave=False) as bar, _deferred(interrupts):
             def tick(count: int) -> None:

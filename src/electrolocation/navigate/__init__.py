@@ -7,7 +7,7 @@
 """
 
 from .engine import ClosedLoop
-from .loop import drive
+from .loop import control_steps, drive
 from .navigator import ON_INVALID, Navigator, StaticEstimator
 from .protocols import Controller, Estimator, Observation, World
 from .reference import CircleReference, LineReference, NoReference, Reference
@@ -40,6 +40,7 @@ __all__ = [
     "SteadyStateReference",
     "Trajectories",
     "World",
+    "control_steps",
     "drive",
     "steady_state_from_model",
     "steady_state_trajectory",

@@ -18,7 +18,7 @@ from ..noise import SensorNoise
 from ..sensor import RingSensor
 from ..vehicle import Unicycle
 from ..wfi import Estimator as WfiEstimator
-from .loop import drive
+from .loop import control_steps, drive
 from .navigator import Navigator
 from .protocols import Controller, Estimator
 from .reference import Reference
@@ -104,7 +104,7 @@ class ClosedLoop:
         """
         start = as_finite_array("initial_poses", initial_poses, last_dim=3).reshape(-1, 3)
         duration = check_positive("duration", duration)
-        steps = max(1, round(duration / self.control_period))
+        steps = control_steps(duration, self.control_period)
         source = (None if self.noise is None
                   else self.noise.source(start.shape[0], self.sensor.receptors,
                                          self.control_period))

@@ -19,7 +19,27 @@ from .navigator import Navigator
 from .protocols import World
 from .trajectories import Recording
 
-__all__ = ["drive"]
+__all__ = ["control_steps", "drive"]
+
+
+def control_steps(duration: float, control_period: float) -> int:
+    """Control periods in ``duration`` seconds: ``round(duration / control_period)``, at least 1.
+
+    The one rule for the simulation and the rig; a run has ``control_steps(...) + 1`` samples.
+
+    Parameters
+    ----------
+    duration : float
+        Navigation time, s.
+    control_period : float
+        Seconds per control period.
+
+    Returns
+    -------
+    int
+    """
+    return max(1, round(check_positive("duration", duration)
+                        / check_positive("control_period", control_period)))
 
 
 def drive(navigator: Navigator, world: World, *, steps: int, dt: float,

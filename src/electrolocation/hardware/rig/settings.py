@@ -14,6 +14,7 @@ import numpy as np
 from ..._validation import check_choice, check_positive
 from ...errors import WorkspaceError
 from ...geometry import wrap_angle
+from ...navigate.loop import control_steps
 from ..clock import Clock
 from ..config import StageSection, WatchdogSection
 from ..daq import Daq
@@ -162,7 +163,7 @@ class RigSettings:
     @property
     def steps(self) -> int:
         """Moves per trial (``round(duration / control_period)``, as in the simulation)."""
-        return max(1, round(self.duration / self.control_period))
+        return control_steps(self.duration, self.control_period)
 
     @property
     def travel_feed(self) -> float:

@@ -36,7 +36,7 @@ from ...control.feedback import Gains, StaticFeedback
 from ...errors import GeometryError, ParameterError
 from ...field.base import FieldModel
 from ...geometry import Pose, as_pose
-from ...navigate import ClosedLoop, Trajectories
+from ...navigate import ClosedLoop, Trajectories, control_steps
 from ...navigate.reference import LineReference
 from ...results.metrics import trajectory_metrics
 from ...sensor import RingSensor
@@ -371,7 +371,7 @@ def simulate_widths(
     loop = ClosedLoop(model=row, sensor=sensor, estimator=estimator,
                       controller=StaticFeedback(gains), vehicle=vehicle,
                       reference=LineReference(), control_period=control_period)
-    samples = max(1, round(duration / control_period)) + 1
+    samples = control_steps(duration, control_period) + 1
     with tqdm(total=samples, desc="simulating widths", disable=not progress, delay=2.0,
               unit="step", leave=False) as bar:
         runs = loop.simulate(starts, duration, record_images=False, progress=bar.update)
