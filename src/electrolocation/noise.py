@@ -10,16 +10,26 @@ offset_spread·N(0, 1)`` and drift rates ``d_k = drift_rate·N(0, 1)`` drawn onc
 (the sensor's hardware), white noise drawn at every reading, and ``q`` rounding to multiples of
 ``quantum`` (none when 0).
 
-The white noise is given, like the simulated DAQ's (:class:`electrolocation.hardware.daq.
-WaveformModel`), as volts RMS **per sample** of the raw receptor waveform: the rig's chain fits
-a sine to ``samples`` samples per reading (781 by default), and the RMS amplitude of that fit
-has standard deviation ``noise / √samples`` (a least-squares amplitude from ``N`` samples of a
-sinusoid has variance ``2σ²/N``, and the RMS is the amplitude over √2). So ``noise = 1e-3``
-(1 mV per sample, the issue's "ten times today's limit") is an image noise of 36 µV per
-receptor. The parameter names are the DAQ's; the defaults are zero (no noise), since the
-simulation is noise-free unless asked. Unlike the DAQ's DC ``offset_spread`` and
-``drift_rate``, which the sine fit removes, here the offsets and drift are on the image itself
-(what is left of them after calibration).
+One definition with the simulated DAQ. ``noise`` and ``gain_tolerance`` are the receptor-noise
+terms of :data:`electrolocation.scenario.RECEPTOR_NOISE_TERMS`, which the scenario's
+``[sensor.noise]`` and the rig's ``[simulation]`` (the simulated DAQ,
+:class:`electrolocation.hardware.daq.WaveformModel`) both declare from that table: same names,
+meaning, units and constraint, with two named presets for the defaults — ``"simulation"`` (off)
+and ``"rig"`` (0.1 mV per sample, 1 % gains). The DAQ adds them to the raw waveform; here they
+act on the image as the DAQ's chain passes them on: the white noise is given, like the DAQ's,
+as volts RMS **per sample** of the raw receptor waveform, and the chain's sine fit over
+``samples`` samples per reading (781 by default) turns it into an RMS amplitude with standard
+deviation :func:`image_noise` ``= noise / √samples`` (a least-squares amplitude from ``N``
+samples of a sinusoid has variance ``2σ²/N``, and the RMS is the amplitude over √2); the gains
+multiply the whole receptor signal on the DAQ and the calibration's ``V_nom`` carries the same
+gains, so the image is ``g_k Φ_k``. So ``noise = 1e-3`` (1 mV per sample, the issue's "ten
+times today's limit") is an image noise of 36 µV per receptor.
+
+The other terms are not shared. ``offset_spread``, ``drift_rate`` and ``quantum`` here act on
+the image (what is left of offsets after calibration, their drift, rounding of the image); the
+DAQ's terms of the same names are DC offsets and drift of the raw waveform, which the sine fit
+removes, and its quantisation is the ADC's step (``[daq] range``, ``resolution_bits``), dithered
+by the noise; mains hum and motor interference exist only on the DAQ (docs/estimation.md).
 
 Every draw comes from a generator of its own per trajectory, spawned from ``seed``: a
 trajectory's noise is the same whichever others are stepped with it, so estimators compared on
@@ -34,22 +44,57 @@ import numpy as np
 
 from ._validation import check_int_at_least, check_nonnegative, check_positive
 from .errors import ParameterError
+from .scenario import SensorNoiseSection
 
-__all__ = ["NoiseSource", "SensorNoise"]
+__all__ = ["NoiseSource", "SensorNoise", "image_noise"]
+
+
+def _default(name: str) -> object:
+    """The default of ``[sensor.noise] name``: the scenario section is where it is written."""
+    return SensorNoiseSection.model_fields[name].default
+
+
+def image_noise(noise: float, samples: int) -> float:
+    """White noise of one image value from white noise per sample: ``noise / √samples``.
+
+    The one rule for the simulation (:attr:`SensorNoise.image_noise`) and for the filters on
+    the simulated rig (told the noise of its DAQ's ``[simulation] noise`` over ``[daq]
+    samples``). The rig's chain drops the low-pass filter's transient before the fit (40 of
+    781 samples), so its image noise is about 2 % above this.
+
+    Parameters
+    ----------
+    noise : float
+        White noise per sample of the raw receptor waveform, V RMS.
+    samples : int
+        Samples per reading the chain's sine fit averages over.
+
+    Returns
+    -------
+    float
+        V RMS per image value.
+    """
+    noise = check_nonnegative("noise", noise)
+    samples = check_int_at_least("samples", samples, 1)
+    return float(noise / np.sqrt(samples))
 
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """Parameters of the image noise (see the module notes); all zero: no noise.
+    """Parameters of the image noise (see the module notes); the defaults: no noise.
+
+    The defaults are those of the scenario's ``[sensor.noise]``
+    (:class:`electrolocation.scenario.SensorNoiseSection`, the shared terms at their
+    ``"simulation"`` preset).
 
     Parameters
     ----------
     noise : float, default 0
-        White noise per sample of the raw waveform, V RMS.
+        White noise per sample of the raw waveform, V RMS (a shared term).
     samples : int, default 781
         Samples per reading the chain averages over (the rig's 5 cycles at 15.625 kHz).
     gain_tolerance : float, default 0
-        Standard deviation of the per-receptor gains around 1 (dimensionless).
+        Standard deviation of the per-receptor gains around 1, dimensionless (a shared term).
     offset_spread : float, default 0
         Standard deviation of the per-receptor image offsets, V.
     drift_rate : float, default 0
@@ -60,12 +105,12 @@ class SensorNoise:
         Seed of every draw.
     """
 
-    noise: float = 0.0
-    samples: int = 781
-    gain_tolerance: float = 0.0
-    offset_spread: float = 0.0
-    drift_rate: float = 0.0
-    quantum: float = 0.0
+    noise: float = _default("noise")
+    samples: int = _default("samples")
+    gain_tolerance: float = _default("gain_tolerance")
+    offset_spread: float = _default("offset_spread")
+    drift_rate: float = _default("drift_rate")
+    quantum: float = _default("quantum")
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -82,8 +127,8 @@ class SensorNoise:
 
     @property
     def image_noise(self) -> float:
-        """White noise of one image value, ``noise / √samples``, V RMS."""
-        return self.noise / np.sqrt(self.samples)
+        """White noise of one image value, :func:`image_noise` ``(noise, samples)``, V RMS."""
+        return image_noise(self.noise, self.samples)
 
     def source(self, count: int, receptors: int, period: float) -> NoiseSource:
         """A stateful source for ``count`` trajectories read every ``period`` seconds.

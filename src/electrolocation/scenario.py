@@ -15,6 +15,7 @@ import math
 import sys
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 import tomli_w
@@ -38,12 +39,16 @@ else:  # pragma: no cover
 
 __all__ = [
     "DEFAULT_DOUBLE_POLE",
+    "READING_SAMPLES",
+    "RECEPTOR_NOISE_PRESETS",
+    "RECEPTOR_NOISE_TERMS",
     "Scenario",
     "apply_overrides",
     "builtin_scenarios",
     "dump_scenario",
     "load_scenario",
     "parse_scenario",
+    "receptor_noise_field",
 ]
 
 
@@ -113,14 +118,79 @@ _ENVIRONMENTS = {"wall": WallEnvironment, "tunnel": TunnelEnvironment,
                  "arena": ArenaEnvironment, "scene": SceneEnvironment}
 
 
-class SensorNoiseSection(_Section):
-    """Image noise in simulation (:class:`electrolocation.noise.SensorNoise`); all zero: off."""
+#: Samples per reading of the rig's DAQ and signal chain (5 cycles of 100 Hz at 15.625 kHz):
+#: the default of the rig's ``[daq] samples`` and of ``[sensor.noise] samples``.
+READING_SAMPLES = 781
 
-    noise: float = Field(0.0, ge=0, description="V RMS per sample of the raw waveform")
-    samples: int = Field(781, ge=1, description="samples per reading (image noise: noise/√N)")
-    gain_tolerance: float = Field(0.0, ge=0, description="std of the receptor gains")
-    offset_spread: float = Field(0.0, ge=0, description="V, std of the image offsets")
-    drift_rate: float = Field(0.0, ge=0, description="V/s, std of the drift rates")
+#: The receptor-noise terms the simulation's ``[sensor.noise]`` and the simulated DAQ's rig
+#: ``[simulation]`` section share — one definition (name → meaning; every term a non-negative
+#: float). The DAQ applies them to the raw receptor waveform; :class:`electrolocation.noise.
+#: SensorNoise` applies them to the image, where the white noise arrives averaged by the chain's
+#: sine fit (``noise / √samples``, :func:`electrolocation.noise.image_noise`) and the gains
+#: multiply the image (the calibration's ``V_nom`` carries the same gains and cancels them).
+RECEPTOR_NOISE_TERMS = MappingProxyType({
+    "noise": "V RMS per sample of the raw receptor waveform (white, independent per receptor)",
+    "gain_tolerance": "std of the per-receptor gains around 1 (receptor resistor tolerance)",
+})
+
+#: Named presets of the shared terms: ``"simulation"`` is the default of ``[sensor.noise]`` (off:
+#: the simulation is noise-free unless asked), ``"rig"`` the default of the simulated DAQ's
+#: ``[simulation]`` (an M-series board's input noise on its ±5 V range, 1 % resistors).
+RECEPTOR_NOISE_PRESETS = MappingProxyType({
+    "simulation": MappingProxyType({"noise": 0.0, "gain_tolerance": 0.0}),
+    "rig": MappingProxyType({"noise": 1e-4, "gain_tolerance": 0.01}),
+})
+
+
+def receptor_noise_field(term: str, preset: str) -> Any:
+    """The pydantic field of a shared receptor-noise term, defaulting to a preset's value.
+
+    Both the scenario's ``[sensor.noise]`` and the rig's ``[simulation]`` declare their
+    ``noise`` and ``gain_tolerance`` with this, so the meaning, the constraint and both defaults
+    are written once (:data:`RECEPTOR_NOISE_TERMS`, :data:`RECEPTOR_NOISE_PRESETS`).
+
+    Parameters
+    ----------
+    term : str
+        A key of :data:`RECEPTOR_NOISE_TERMS`.
+    preset : str
+        A key of :data:`RECEPTOR_NOISE_PRESETS`.
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        ``Field(default, ge=0, description=...)``.
+
+    Raises
+    ------
+    UnknownNameError
+        For an unknown term or preset.
+    """
+    for parameter, name, table in (("term", term, RECEPTOR_NOISE_TERMS),
+                                   ("preset", preset, RECEPTOR_NOISE_PRESETS)):
+        if name not in table:
+            raise UnknownNameError(parameter, name, sorted(table), closest(name, table))
+    return Field(RECEPTOR_NOISE_PRESETS[preset][term], ge=0,
+                 description=RECEPTOR_NOISE_TERMS[term])
+
+
+class SensorNoiseSection(_Section):
+    """Image noise in simulation (:class:`electrolocation.noise.SensorNoise`); all zero: off.
+
+    ``noise`` and ``gain_tolerance`` are the terms shared with the simulated DAQ
+    (:data:`RECEPTOR_NOISE_TERMS`, preset ``"simulation"``); ``offset_spread``, ``drift_rate``
+    and ``quantum`` act on the image itself (residual offsets after calibration, their drift,
+    rounding) and are not the DAQ's DC offsets of the raw waveform, which the sine fit removes.
+    """
+
+    noise: float = receptor_noise_field("noise", "simulation")
+    samples: int = Field(READING_SAMPLES, ge=1,
+                         description="samples per reading (image noise: noise/√N)")
+    gain_tolerance: float = receptor_noise_field("gain_tolerance", "simulation")
+    offset_spread: float = Field(0.0, ge=0, description="V, std of the per-receptor image "
+                                 "offsets (after calibration; not the DAQ's DC offsets)")
+    drift_rate: float = Field(0.0, ge=0, description="V/s, std of the per-receptor image "
+                              "drift rates (not the DAQ's DC drift)")
     quantum: float = Field(0.0, ge=0, description="V, image quantisation step (0: none)")
     seed: int | None = Field(None, ge=0, description="default: simulation.seed")
 

@@ -9,8 +9,9 @@ import pytest
 
 from electrolocation.assembly import assemble
 from electrolocation.cli import main
+from electrolocation.errors import UnknownNameError
 from electrolocation.estimation import ParticleFilter, UnscentedKalman
-from electrolocation.jobs.estimators import run_estimator_study
+from electrolocation.jobs.estimators import STUDY_CASES, run_estimator_cases, run_estimator_study
 from electrolocation.navigate import StaticEstimator
 from electrolocation.noise import SensorNoise
 from electrolocation.plots.estimation import error_against_noise_figure
@@ -60,6 +61,58 @@ def test_rows_cover_every_combination_and_replay(study):
     assert json.dumps(study.as_dict())
 
 
+def test_a_row_is_what_run_gives_for_the_same_scenario(study):
+    # the harness batches every combination into one world; each block must run exactly as
+    # `electrolocation run` runs the scenario with [estimator] kind and [sensor.noise] set
+    scenario = load_scenario("tunnel", [
+        'estimator.kind="ukf"', "sensor.noise.noise=0.001", "simulation.seed=4"])
+    runs = assemble(scenario).loop.simulate(POSES, 8.0, record_images=False)
+    error = runs.estimates - runs.states
+    late = runs.time >= 4.0
+    row = _row(study, "ukf", 1e-3)
+    assert np.sqrt(np.mean(error[late, :, 0] ** 2)) == pytest.approx(row.settled_rms_y,
+                                                                     rel=1e-9)
+    assert np.max(np.abs(error[..., 1])) == pytest.approx(row.max_theta, rel=1e-9)
+    assert row.case == "tunnel" and row.finished == 0
+    assert row.min_clearance == pytest.approx(np.nanmin(runs.clearance), rel=1e-12)
+
+
+def test_cases_select_their_starts_and_unknown_cases_are_refused():
+    assert set(STUDY_CASES) == {"tunnel", "corridor", "field"}
+    tunnel = STUDY_CASES["tunnel"].load()
+    assert len(tunnel.simulation.initial_poses) == 7
+    corridor = STUDY_CASES["corridor"].load()
+    full = load_scenario(STUDY_CASES["corridor"].scenario)
+    assert corridor.environment.model == "scene" and corridor.reference.kind == "steady-state"
+    assert corridor.simulation.initial_poses == [full.simulation.initial_poses[i]
+                                                 for i in STUDY_CASES["corridor"].starts]
+    field = STUDY_CASES["field"].load()
+    assert field.environment.model == "scene" and field.reference.kind == "none"
+    # starts given explicitly win over the case's selection
+    one = STUDY_CASES["field"].load(["simulation.initial_poses=[[-0.5, 0.0, 0.0]]"])
+    assert one.simulation.initial_poses == [(-0.5, 0.0, 0.0)]
+    with pytest.raises(UnknownNameError, match="corridor"):
+        run_estimator_cases(["coridor"])
+
+
+def test_the_field_case_reports_what_is_defined_without_a_steady_state():
+    # one start, one second in the tank's field of cylinders (boundary elements)
+    (field,) = run_estimator_cases(
+        ["field"], overrides=["simulation.initial_poses=[[-0.5, 0.05, 0.0]]"],
+        estimators=("wfi", "ukf"), controllers=("static",), noise_levels=(0.0,),
+        duration=1.0, settle_after=0.5)
+    assert field.case == "field" and not field.steady_state and field.finish_x == 0.45
+    for row in field.rows:
+        assert np.isnan(row.rms_y) and np.isnan(row.settled_rms_theta)
+        assert np.isnan(row.settling_time) and row.settled == 0
+        assert row.collisions == 0 and row.finished == 0  # 5 cm of the 95 cm crossing
+        # the start's clearance to the nearest cylinder, less what the first second took
+        assert 0.0 < row.min_clearance < 0.2
+    table = field.table()
+    assert "| wfi | static | 0 | — | — |" in table and "| 0/1 |" in table
+    assert json.dumps(field.as_dict())
+
+
 def test_scenario_sections_build_the_navigator(tunnel):
     default = tunnel
     assert isinstance(default.navigation_estimator, StaticEstimator)
@@ -84,6 +137,19 @@ def test_cli_quick_study_prints_json(capsys):
     payload = json.loads(capsys.readouterr().out)
     assert {r["estimator"] for r in payload["rows"]} == {"wfi", "ukf"}
     assert {r["noise"] for r in payload["rows"]} == {0.0, 1e-3}
+    # --quick is the tunnel alone unless --cases says otherwise
+    assert [case["case"] for case in payload["cases"]] == ["tunnel"]
+    assert {r["case"] for r in payload["rows"]} == {"tunnel"}
+
+
+def test_cli_cases_and_scenario(capsys):
+    assert main(["study", "estimators", "--quick", "--cases", "tunnel,tunel"]) != 0
+    assert "--cases" in capsys.readouterr().err
+    assert main(["study", "estimators", "--quick", "--scenario", "tunnel", "--estimators",
+                 "wfi", "--controllers", "static", "--set", "environment.half_width=0.2"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("## tunnel (tunnel, 2 combinations, 7 starts, 4 s")
+    assert "| wfi | static | 1 |" in out
 
 
 def test_cli_rejects_unknown_kinds(capsys):

@@ -1,9 +1,10 @@
 """``electrolocation study``: comparison studies.
 
 ``study estimators`` runs every estimator kind with every controller kind at every noise level
-on identical seeded data (:func:`electrolocation.jobs.estimators.run_estimator_study`) and
-prints the table of ``docs/estimation.md`` (or JSON), optionally with the H∞ design's μ margin
-and noise-to-heading RMS next to the static gains', and a figure of error against noise.
+on identical seeded data (:func:`electrolocation.jobs.estimators.run_estimator_study`) in the
+tunnel, a corridor and a field (``--cases``; or one ``--scenario``) and prints one table of
+``docs/estimation.md`` per case (or JSON), optionally with the H∞ design's μ margin and
+noise-to-heading RMS next to the static gains', and a figure of error against noise.
 """
 
 from __future__ import annotations
@@ -12,8 +13,12 @@ import argparse
 
 __all__ = ["register"]
 
-#: ``--quick``: the smoke test of the harness (seconds).
-_QUICK = {"noise": "0,1", "duration": 4.0, "particles": 32}
+#: ``--quick``: the smoke test of the harness (seconds): the tunnel only, unless ``--cases``
+#: names others.
+_QUICK = {"noise": "0,1", "duration": 4.0, "particles": 32, "cases": "tunnel"}
+
+#: The default ``--cases``.
+_CASES = "tunnel,corridor,field"
 
 
 def _levels(text: str) -> list[float]:
@@ -54,12 +59,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "estimators", help="estimator × controller × sensor noise on identical seeded data",
         description="Run every estimator kind with every controller kind at every noise "
         "level (white noise per sample of the raw receptor waveform, through the chain's "
-        "averaging) from the scenario's start poses, with one noise seed for all, and print "
+        "averaging) from each case's start poses, with one noise seed for all, and print "
         "RMS and largest errors of y-hat and theta-hat against the truth, settling time, "
-        "collisions and microseconds per estimate.")
-    est.add_argument("--scenario", default="tunnel", help="scenario name or TOML path")
+        "collisions, finishes, clearance and microseconds per estimate. Cases: the tunnel "
+        "(analytic, seven starts, about 3 minutes), the tank's corridor and field of "
+        "cylinders (boundary elements, two starts each, several minutes each).")
+    est.add_argument("--cases", default=None, metavar="CASE,...",
+                     help=f"built-in cases (default {_CASES}; with --quick: tunnel)")
+    est.add_argument("--scenario", default=None,
+                     help="run this scenario (name or TOML path) instead of the cases")
     est.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                     help="override a scenario value (TOML), e.g. environment.half_width=0.3")
+                     help="override a value (TOML) of every case's scenario, e.g. "
+                     "environment.half_width=0.3 with --cases tunnel")
     est.add_argument("--noise", default="0,0.1,0.3,1,3", metavar="MV,...",
                      help="noise levels, mV RMS per sample (default 0,0.1,0.3,1,3)")
     est.add_argument("--estimators", default="wfi,wfi-kalman,nonlinear,ukf,particle",
@@ -75,13 +86,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="particles of the particle filter (default 256)")
     est.add_argument("--seed", type=int, default=0, help="noise and particle seed")
     est.add_argument("--quick", action="store_true",
-                     help="noise 0 and 1 mV, 4 s, 32 particles (a smoke test)")
+                     help="noise 0 and 1 mV, 4 s, 32 particles, the tunnel only unless "
+                     "--cases is given (a smoke test, seconds)")
     est.add_argument("--margins", action="store_true",
                      help="also the μ margin to width and the noise-to-heading RMS of the "
                      "static gains and the H∞ design")
     est.add_argument("--figure", default=None, metavar="PNG",
                      help="write the error-against-noise figure here (one line per "
-                     "estimator, with the first controller)")
+                     "estimator, with the first controller, of the first case)")
     est.add_argument("--json", action="store_true", help="print one JSON object")
     est.set_defaults(handler=run_estimators)
 
@@ -122,9 +134,17 @@ def run_estimators(args: argparse.Namespace) -> int:
     int
         Exit status 0.
     """
+    import sys
+
     import numpy as np
 
-    from ..jobs.estimators import CONTROLLER_KINDS, STUDY_ESTIMATORS, run_estimator_study
+    from ..jobs.estimators import (
+        CONTROLLER_KINDS,
+        STUDY_CASES,
+        STUDY_ESTIMATORS,
+        run_estimator_cases,
+        run_estimator_study,
+    )
     from ..scenario import load_scenario
     from ._common import print_json
 
@@ -132,23 +152,34 @@ def run_estimators(args: argparse.Namespace) -> int:
     duration = _QUICK["duration"] if args.quick and args.duration is None else args.duration
     particles = _QUICK["particles"] if args.quick else args.particles
     settle_after = min(args.settle_after, 0.5 * duration) if duration else args.settle_after
-    scenario = load_scenario(args.scenario, args.set or None)
-    study = run_estimator_study(
-        scenario, estimators=_kinds(args.estimators, STUDY_ESTIMATORS, "--estimators"),
-        controllers=_kinds(args.controllers, CONTROLLER_KINDS, "--controllers"),
-        noise_levels=noise, duration=duration, settle_after=settle_after,
-        particles=particles, seed=args.seed)
-    payload = study.as_dict()
+    options = {
+        "estimators": _kinds(args.estimators, STUDY_ESTIMATORS, "--estimators"),
+        "controllers": _kinds(args.controllers, CONTROLLER_KINDS, "--controllers"),
+        "noise_levels": noise, "duration": duration, "settle_after": settle_after,
+        "particles": particles, "seed": args.seed,
+    }
+    if args.scenario is not None:
+        scenario = load_scenario(args.scenario, args.set or None)
+        studies = [run_estimator_study(scenario, **options)]
+        first = scenario
+    else:
+        default = _QUICK["cases"] if args.quick else _CASES
+        cases = _kinds(args.cases or default, tuple(STUDY_CASES), "--cases")
+        studies = run_estimator_cases(cases, overrides=args.set, **options)
+        first = STUDY_CASES[cases[0]].load(args.set)
+    payload = {"cases": [study.as_dict() for study in studies],
+               "rows": [row for study in studies for row in study.as_dict()["rows"]]}
     if args.margins:
         from ..assembly import assemble
 
-        parts = assemble(scenario)
+        parts = assemble(first)
         payload["margins"] = _margins(parts.vehicle.speed, parts.controller.gains,
-                                      scenario.simulation.control_period)
+                                      first.simulation.control_period)
     if args.figure:
         from ..plots.estimation import error_against_noise_figure
 
-        # one line per estimator, with the first controller listed
+        # one line per estimator, with the first controller listed, of the first case
+        study = studies[0]
         controller = study.rows[0].controller
         lateral, heading = {}, {}
         for kind in dict.fromkeys(r.estimator for r in study.rows):
@@ -158,12 +189,24 @@ def run_estimators(args: argparse.Namespace) -> int:
             heading[kind] = [rows[v].settled_rms_theta for v in noise]
         figure = error_against_noise_figure(
             np.array(noise), lateral, heading,
-            title=f"{scenario.name}: settled estimate errors ({controller} controller)")
+            title=f"{study.scenario}: settled estimate errors ({controller} controller)")
         figure.savefig(args.figure, dpi=120)
+    for study in studies:
+        for entry in study.warnings:
+            more = f" (and {entry['count'] - 1} more like it)" if entry["count"] > 1 else ""
+            print(f"{study.case}: {entry['category']}: {entry['first']}{more}",
+                  file=sys.stderr)
     if args.json:
         print_json(payload)
     else:
-        print(study.table())
+        for index, study in enumerate(studies):
+            if index:
+                print()
+            print(f"## {study.case} ({study.scenario}, {len(study.rows)} combinations, "
+                  f"{study.rows[0].trajectories} starts, {study.duration:g} s, "
+                  f"{study.seconds:.0f} s wall-clock)")
+            print()
+            print(study.table())
         for name, values in payload.get("margins", {}).items():
             print(f"{name}: μ margin {100 * values['margin']:.2f} % of a_m, noise-to-heading "
                   f"{np.degrees(values['heading_rms_rad']):.3g}° RMS (σ_y = 1 mm, "

@@ -23,6 +23,18 @@ class BatchedEstimator:
         """Number of trajectories since the last :meth:`reset` (0 before any)."""
         return self._count
 
+    @property
+    def uncertainty(self) -> np.ndarray:
+        """Standard deviations of each trajectory's estimate ``(N, 2)``: ``σ_y`` (m), ``σ_θ`` (rad).
+
+        The square roots of the diagonal of the subclass's ``covariance`` ``(N, 2, 2)`` (the
+        filter's posterior, or the least-squares covariance of the last estimate); NaN where a
+        trajectory has none.
+        """
+        covariance = np.asarray(self.covariance, dtype=float)  # type: ignore[attr-defined]
+        variances = np.diagonal(covariance, axis1=1, axis2=2)
+        return np.sqrt(np.clip(variances, 0.0, None))
+
     def reset(self, count: int) -> None:
         """Forget all state and prepare for ``count`` trajectories.
 

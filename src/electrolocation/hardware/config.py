@@ -48,7 +48,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError
-from ..scenario import _convert, apply_overrides
+from ..scenario import READING_SAMPLES, _convert, apply_overrides, receptor_noise_field
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -96,7 +96,7 @@ class DaqSection(_Section):
     terminal: Literal["RSE", "NRSE", "DIFF", "PSEUDO_DIFF"] = "RSE"
     range: float = Field(5.0, gt=0, description="input range ±V")
     sample_rate: float = Field(15625.0, gt=0, description="per channel, Hz")
-    samples: int = Field(781, ge=8, description="per channel per reading")
+    samples: int = Field(READING_SAMPLES, ge=8, description="per channel per reading")
     convert_rate: float | None = Field(250_000.0, gt=0, description="multiplexer, Hz")
     timeout: float = Field(1.0, gt=0, description="driver wait beyond the acquisition, s")
     resolution_bits: int = Field(16, ge=2, description="ADC resolution")
@@ -157,15 +157,22 @@ class WatchdogSection(_Section):
 
 
 class SimulationSection(_Section):
-    """The simulated devices' signal model (see ``WaveformModel``)."""
+    """The simulated devices' signal model (see ``WaveformModel``).
+
+    ``noise`` and ``gain_tolerance`` are the receptor-noise terms shared with the simulation's
+    ``[sensor.noise]`` (:data:`electrolocation.scenario.RECEPTOR_NOISE_TERMS`, preset
+    ``"rig"``: on by default, where the simulation's preset is off). The other terms are the raw
+    waveform's own — DC offsets and drift (which the sine fit removes), mains hum, motor
+    interference — and exist only here.
+    """
 
     seed: int | None = Field(None, ge=0, description="default: the scenario's seed")
     nominal_rms: float = Field(0.625, gt=0, description="V")
     frequency_error: float = Field(0.0, description="Hz")
-    gain_tolerance: float = Field(0.01, ge=0)
-    offset_spread: float = Field(0.01, ge=0, description="V")
-    drift_rate: float = Field(1e-4, ge=0, description="V/s")
-    noise: float = Field(1e-4, ge=0, description="V RMS per sample")
+    gain_tolerance: float = receptor_noise_field("gain_tolerance", "rig")
+    offset_spread: float = Field(0.01, ge=0, description="V, DC offsets of the raw waveform")
+    drift_rate: float = Field(1e-4, ge=0, description="V/s, DC drift of the raw waveform")
+    noise: float = receptor_noise_field("noise", "rig")
     hum: float = Field(5e-4, ge=0, description="V")
     mains_frequency: float = Field(60.0, gt=0, description="Hz")
     emi: float = Field(0.1, ge=0, description="V")

@@ -316,6 +316,14 @@ class WaveformModel:
     chain equals the model's image (times the gain ``g_k``). The source and the mains run
     continuously, so their phases at each acquisition follow from the clock.
 
+    The white noise and the gains are the receptor-noise terms shared with the simulation's
+    image noise (:data:`electrolocation.scenario.RECEPTOR_NOISE_TERMS`; defaults: the
+    ``"rig"`` preset, through the rig configuration's ``[simulation]``), which
+    :class:`electrolocation.noise.SensorNoise` applies to the image as this chain passes them
+    on (``noise / √samples``, ``g_k Φ_k``). The DC offsets, drift, hum and interference are
+    terms of the raw waveform only: the sine fit removes the DC terms, and hum and
+    interference leak into the fit in ways only the waveform shows.
+
     Parameters
     ----------
     nominal_rms : float, default 0.625
@@ -325,14 +333,16 @@ class WaveformModel:
     frequency_error : float, default 0
         Offset of the actual source frequency from ``drive_frequency``, Hz.
     gain_tolerance : float, default 0.01
-        Standard deviation of the per-channel gains ``g_k`` around 1 (resistor tolerance).
+        Standard deviation of the per-channel gains ``g_k`` around 1 (resistor tolerance; a
+        shared receptor-noise term).
     offset_spread : float, default 0.01
-        Standard deviation of the per-channel DC offsets ``o_k``, V.
+        Standard deviation of the per-channel DC offsets ``o_k``, V (raw waveform only).
     drift_rate : float, default 1e-4
-        Standard deviation of the per-channel DC drift rates ``d_k``, V/s.
+        Standard deviation of the per-channel DC drift rates ``d_k``, V/s (raw waveform only).
     noise : float, default 1e-4
-        White noise per sample, V RMS (the order of an M-series board's input noise on its
-        ±5 V range; with the 153 µV steps it dithers the quantisation).
+        White noise per sample, V RMS (a shared receptor-noise term; the order of an M-series
+        board's input noise on its ±5 V range; with the 153 µV steps it dithers the
+        quantisation).
     hum : float, default 5e-4
         Mains hum amplitude ``h`` (common to all channels), V.
     mains_frequency : float, default 60

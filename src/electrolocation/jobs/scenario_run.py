@@ -18,7 +18,7 @@ Every file is written atomically through :class:`~electrolocation.results.folder
 Memory
 ------
 Before anything is simulated, the run estimates the memory of its recording
-(:func:`recording_bytes`): 8 bytes × samples × trajectories × (receptors + 12). The images
+(:func:`recording_bytes`): 8 bytes × samples × trajectories × (receptors + 14). The images
 (receptors × samples × trajectories floats) are not recorded when they alone would exceed
 :data:`IMAGE_LIMIT` (1 GiB; ``summary.json`` says ``"images_recorded": false`` and
 ``trajectories.nc`` has no ``image``); a run whose recording would still exceed half the
@@ -63,9 +63,9 @@ RUN_FILES = ("scenario.toml", "trajectories.nc", "summary.json", "trajectories.p
 #: Images are not recorded when they alone would take more than this many bytes.
 IMAGE_LIMIT = 1 << 30
 
-#: Floats recorded per sample and trajectory besides the image (poses, estimates, command,
-#: clearance, states and the dataset's derived variables).
-_PER_SAMPLE = 12
+#: Floats recorded per sample and trajectory besides the image (poses, estimates and their
+#: standard deviations, command, clearance, states and the dataset's derived variables).
+_PER_SAMPLE = 14
 
 
 class Interrupts(Protocol):
@@ -96,7 +96,7 @@ def recording_bytes(samples: int, trajectories: int, receptors: int, *,
     Returns
     -------
     int
-        ``8 · samples · trajectories · (receptors·images + 12)``.
+        ``8 · samples · trajectories · (receptors·images + 14)``.
     """
     per = (receptors if images else 0) + _PER_SAMPLE
     return 8 * int(samples) * int(trajectories) * per

@@ -50,7 +50,8 @@ def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
 
     At each sample ``k``: record the poses; ask the world for clearances (stop collided
     trajectories) and stop those past the finish line; sense; let the navigator estimate and
-    command; move (except after the last sample); then ``world.end_step``.
+    command (recording the estimates, their uncertainty and the commands); move (except after
+    the last sample); then ``world.end_step``.
 
     Parameters
     ----------
@@ -117,6 +118,8 @@ def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
         if rec.images is not None:
             rec.images[k, index] = observation.images
         rec.estimates[k, index] = estimates
+        if rec.uncertainty is not None:
+            rec.uncertainty[k, index] = navigator.uncertainty[index]
         rec.commands[k, index] = commands
         if k < steps:
             world.execute(commands, dt, index)

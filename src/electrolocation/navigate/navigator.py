@@ -37,6 +37,7 @@ class StaticEstimator:
         if not callable(estimator):
             raise ParameterError("estimator", estimator, "must map images to estimates")
         self.wfi = estimator
+        self._count = 0
 
     @property
     def receptors(self) -> int:
@@ -48,15 +49,20 @@ class StaticEstimator:
         """A static estimator carries no uncertainty (None)."""
         return None
 
+    @property
+    def uncertainty(self) -> np.ndarray:
+        """No uncertainty: NaN, shape ``(N, 2)`` (see :attr:`Navigator.uncertainty`)."""
+        return np.full((self._count, 2), np.nan)
+
     def reset(self, count: int) -> None:
         """No state to forget.
 
         Parameters
         ----------
         count : int
-            Number of trajectories (checked, otherwise unused).
+            Number of trajectories (checked; sizes :attr:`uncertainty`).
         """
-        check_int_at_least("count", count, 1)
+        self._count = check_int_at_least("count", count, 1)
 
     def estimate(self, images: np.ndarray, *, dt: float, index: np.ndarray,
                  previous_commands: np.ndarray) -> np.ndarray:
@@ -139,6 +145,25 @@ class Navigator:
     def estimates(self) -> np.ndarray:
         """Last estimate of every trajectory, shape ``(N, 2)`` (NaN before any)."""
         return self._estimates.copy()
+
+    @property
+    def uncertainty(self) -> np.ndarray:
+        """Standard deviations of the estimates, shape ``(N, 2)``: ``σ_y`` (m), ``σ_θ`` (rad).
+
+        The estimator's optional ``uncertainty`` (see
+        :class:`~electrolocation.navigate.Estimator`): the filters' posterior standard
+        deviations; NaN for an estimator without one (static WFI) and before any estimate.
+        """
+        out = np.full((self.count, 2), np.nan)
+        reported = getattr(self.estimator, "uncertainty", None)
+        if reported is not None:
+            values = np.asarray(reported, dtype=float)
+            if values.shape != out.shape:
+                raise ParameterError("estimator.uncertainty", f"array of shape {values.shape}",
+                                     f"must have shape {out.shape}")
+            out[:] = values
+        out[np.isnan(self._estimates).any(axis=1)] = np.nan
+        return out
 
     def reset(self, count: int) -> None:
         """Start ``count`` trajectories afresh: estimator and controller forget their state.

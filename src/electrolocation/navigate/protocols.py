@@ -21,7 +21,15 @@ __all__ = ["Controller", "Estimator", "Observation", "World"]
 
 @runtime_checkable
 class Estimator(Protocol):
-    """Electric images → relative states ``(ŷ, θ̂)``, with any state of its own."""
+    """Electric images → relative states ``(ŷ, θ̂)``, with any state of its own.
+
+    Optionally, an estimator reports its uncertainty as an attribute or property
+    ``uncertainty``: an array ``(N, 2)`` of the standard deviations ``σ_y`` (m) and ``σ_θ``
+    (rad) of every trajectory's latest estimate (NaN where it has none). It is not part of the
+    protocol's required members; :attr:`~electrolocation.navigate.Navigator.uncertainty` reads
+    it where present (the filters of :mod:`electrolocation.estimation`) and gives NaN otherwise,
+    and a run writes it as ``sigma_y``, ``sigma_theta``.
+    """
 
     def reset(self, count: int) -> None:
         """Forget all state and prepare for ``count`` trajectories.

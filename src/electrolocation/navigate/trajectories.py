@@ -35,6 +35,10 @@ class Trajectories:
         The sensor disc touched a boundary.
     finished : ndarray of bool, shape ``(N,)``, optional
         Crossed the finish line (all False without one).
+    uncertainty : ndarray, shape ``(T, N, 2)``, optional
+        Standard deviations of the estimates, m and rad (the navigator's
+        :attr:`~electrolocation.navigate.Navigator.uncertainty`; NaN where the estimator
+        reports none). None: not recorded.
     """
 
     time: np.ndarray
@@ -46,6 +50,7 @@ class Trajectories:
     images: np.ndarray | None
     collided: np.ndarray
     finished: np.ndarray | None = None
+    uncertainty: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.finished is None:
@@ -79,6 +84,7 @@ class Trajectories:
             images=None if self.images is None else self.images[:, index],
             collided=self.collided[index],
             finished=self.finished[index],
+            uncertainty=None if self.uncertainty is None else self.uncertainty[:, index],
         )
 
 
@@ -102,6 +108,8 @@ class Recording:
         Images, V.
     collided, finished : ndarray of bool, shape ``(N,)``
         How each trajectory ended.
+    uncertainty : ndarray, shape ``(T, N, 2)``, optional
+        Standard deviations of the estimates, m and rad (None: not recorded).
     """
 
     poses: np.ndarray
@@ -111,6 +119,7 @@ class Recording:
     images: np.ndarray | None
     collided: np.ndarray
     finished: np.ndarray
+    uncertainty: np.ndarray | None = None
 
     @classmethod
     def allocate(cls, samples: int, count: int, receptors: int, *,
@@ -131,6 +140,7 @@ class Recording:
         Returns
         -------
         Recording
+            With an uncertainty buffer ``(T, N, 2)``.
         """
         return cls(
             poses=np.full((samples, count, 3), np.nan),
@@ -140,6 +150,7 @@ class Recording:
             images=np.full((samples, count, receptors), np.nan) if record_images else None,
             collided=np.zeros(count, dtype=bool),
             finished=np.zeros(count, dtype=bool),
+            uncertainty=np.full((samples, count, 2), np.nan),
         )
 
     @property
@@ -165,4 +176,5 @@ class Recording:
         return Trajectories(time=time, poses=self.poses, states=states,
                             estimates=self.estimates, commands=self.commands,
                             clearance=self.clearance, images=self.images,
-                            collided=self.collided.copy(), finished=self.finished.copy())
+                            collided=self.collided.copy(), finished=self.finished.copy(),
+                            uncertainty=self.uncertainty)

@@ -23,7 +23,8 @@ def check_estimator(estimator: Estimator, *, images: np.ndarray | None = None,
     Checked: ``reset`` and ``estimate`` exist; estimates have shape ``(K, 2)`` and are finite;
     trajectories are independent — three stepped together give what each gives stepped
     alone, and stepping a subset (``index``) leaves the others' state alone; ``reset``
-    forgets everything (the same sequence after a reset gives the same estimates).
+    forgets everything (the same sequence after a reset gives the same estimates); an optional
+    ``uncertainty`` has shape ``(N, 2)`` and holds non-negative standard deviations or NaN.
 
     Parameters
     ----------
@@ -62,10 +63,18 @@ def check_estimator(estimator: Estimator, *, images: np.ndarray | None = None,
                                     previous_commands=previous))
         return np.asarray(out)
 
-    together = run(copy.deepcopy(estimator), np.arange(3))
+    stepped = copy.deepcopy(estimator)
+    together = run(stepped, np.arange(3))
     if together.shape != (steps, 3, 2) or not np.all(np.isfinite(together)):
         raise AssertionError(f"estimate() must return finite (K, 2) arrays, got "
                              f"{together.shape[1:]}")
+    uncertainty = getattr(stepped, "uncertainty", None)
+    if uncertainty is not None:
+        sigma = np.asarray(uncertainty, dtype=float)
+        if sigma.shape != (3, 2) or np.any(sigma[np.isfinite(sigma)] < 0) \
+                or np.any(np.isinf(sigma)):
+            raise AssertionError("uncertainty must be (N, 2) standard deviations (≥ 0, or NaN "
+                                 f"for none), got shape {sigma.shape}")
     for row in range(3):
         alone = run(copy.deepcopy(estimator), np.array([row]))
         np.testing.assert_allclose(alone[:, 0], together[:, row], rtol=1e-9, atol=1e-12,

@@ -326,8 +326,10 @@ class _Progress:
         n = max(1, len(self.trials))
         recording = Recording.allocate(samples, n, receptors)
         for i, trial in enumerate(self.trials):
-            for name in ("poses", "estimates", "commands", "clearance", "images"):
-                getattr(recording, name)[:, i] = getattr(trial, name)[:, 0]
+            for name in ("poses", "estimates", "commands", "clearance", "images",
+                         "uncertainty"):
+                if getattr(trial, name) is not None:
+                    getattr(recording, name)[:, i] = getattr(trial, name)[:, 0]
             recording.collided[i] = trial.collided[0]
         time_base = self.settings.control_period * np.arange(samples)
         trajectories = recording.trajectories(time_base, reference.states(recording.poses))

@@ -6,7 +6,6 @@ adapters are built only for the drivers the configuration names.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -22,6 +21,7 @@ from ...hardware.relay import NoRelay, SerialRelay, SimulatedRelay
 from ...hardware.rig import Devices, Frame, RigSettings, Workspace
 from ...hardware.signal import SignalChain
 from ...hardware.stage import GrblStage, LinuxCncStage, SimulatedStage
+from ...noise import image_noise
 from ...scenario import Scenario, load_scenario
 
 __all__ = ["STREAMS", "RigSetup", "resolve_scenario", "set_up"]
@@ -38,7 +38,8 @@ def resolve_scenario(config: RigConfig) -> Scenario:
     """The config's scenario with its ``[control]`` speed, period and duration applied.
 
     On a simulated DAQ, a model-based estimator without ``measurement_noise`` is told the image
-    noise of the simulated chain (``simulation.noise / √daq.samples``).
+    noise of the simulated chain (:func:`~electrolocation.noise.image_noise` of
+    ``simulation.noise`` over ``daq.samples``).
 
     The typed values replace the scenario's with ``model_copy(update=...)`` and the result is
     validated again (a period longer than the duration is refused as in any scenario).
@@ -68,7 +69,7 @@ def resolve_scenario(config: RigConfig) -> Scenario:
             and base.estimator.measurement_noise is None):
         # the model-based filters need the image noise: the simulated DAQ's white noise per
         # sample, averaged over a reading's samples by the sine fit
-        estimator["measurement_noise"] = config.simulation.noise / math.sqrt(config.daq.samples)
+        estimator["measurement_noise"] = image_noise(config.simulation.noise, config.daq.samples)
     if not vehicle and not simulation and not estimator:
         return base
     updated = base.model_copy(update={
