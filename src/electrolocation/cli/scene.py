@@ -1,4 +1,4 @@
-"""``electrolocation scene``: list, describe and draw scenes."""
+"""``electrolocation scene``: list, describe, draw, build and generate scenes."""
 
 from __future__ import annotations
 
@@ -61,6 +61,123 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--rebuild", action="store_true", help="build even if cached")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
     build.set_defaults(handler=_build)
+    _register_generate(actions)
+
+
+def _density(text: str) -> float | tuple[float, float]:
+    try:
+        if ":" in text:
+            low, high = text.split(":")
+            return float(low), float(high)
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give a density (per m²) or a band LOW:HIGH, e.g. 1.1:2.2") from None
+
+
+def _cap(text: str) -> float:
+    if text.strip().lower() == "none":
+        return float("inf")
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a gap in m, or none") from None
+
+
+#: ``generate_scene`` parameters and the options that set them (for error messages).
+_GENERATE_OPTIONS = {
+    "kind": "KIND", "seed": "--seed", "scale": "--scale", "materials": "--materials",
+    "radius_min": "--radius-min", "radius_max": "--radius-max", "density": "--density",
+    "count": "--count", "min_gap": "--min-gap", "max_narrowest_gap": "--max-narrowest-gap",
+    "length": "--length", "barricades": "--no-barricades", "half_width": "--half-width",
+    "sensor_radius": "--sensor-radius", "margin": "--margin", "attempts": "--attempts",
+}
+
+
+def _register_generate(actions: argparse._SubParsersAction) -> None:
+    generate = actions.add_parser(
+        "generate", help="write a random obstacle field or cluttered corridor (seeded)",
+        description="Draw a random scene and write it as a scene TOML file. The same "
+                    "arguments give the same file, byte for byte; its header lists every "
+                    "parameter, the seed and the command that draws it again. Every gap is "
+                    "passable: any two obstacles (and an obstacle and a barricade, wall or the "
+                    "tank) have at least --min-gap of water between them, which is at least "
+                    "2 x (--sensor-radius + --margin), and the course less the obstacles grown "
+                    "by the sensor radius plus the margin joins the start line to the finish "
+                    "line (docs/environments.md). Defaults depend on --scale.",
+    )
+    generate.add_argument("kind", metavar="field|corridor",
+                          help="field: cylinders between two barricades (like obstacle-field); "
+                               "corridor: two walls lined with blocks and wedges, free "
+                               "cylinders between them")
+    generate.add_argument("--seed", type=int, required=True, help="seed of the random draws")
+    generate.add_argument("--out", required=True, metavar="FILE",
+                          help="scene TOML file to write (new unless --overwrite)")
+    generate.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    generate.add_argument("--scale", default="1m", metavar="1m|tank",
+                          help="1m: Chapter 4's simulations (start x = 0, finish x = 4 m); "
+                               "tank: the 1.2 m glass tank (start x = -0.5, finish x = 0.45 m)")
+    generate.add_argument("--materials", default="conductive",
+                          metavar="conductive|insulating|mixed",
+                          help="material case (mixed: lower side conducting, upper insulating)")
+    generate.add_argument("--radius-min", type=float, metavar="R",
+                          help="smallest cylinder radius, m (1m: 0.06; tank: 0.075 field, "
+                               "0.0375 corridor)")
+    generate.add_argument("--radius-max", type=float, metavar="R",
+                          help="largest cylinder radius, m (1m: 0.14; tank: 0.075)")
+    amount = generate.add_mutually_exclusive_group()
+    amount.add_argument("--density", type=_density, metavar="D|LOW:HIGH",
+                        help="obstacles per m² of the band (length × 2 half-width), or a band "
+                             "to draw the count from (1m field: 1.1:2.2; tank field: 4.4:8.8)")
+    amount.add_argument("--count", type=int, metavar="N", help="number of obstacles")
+    generate.add_argument("--min-gap", type=float, metavar="G",
+                          help="narrowest water gap between obstacles and to the barricades, m "
+                               "(default 2 x (sensor radius + margin): 0.25 at 1m, 0.1 in the "
+                               "tank)")
+    generate.add_argument("--max-narrowest-gap", type=_cap, metavar="G|none",
+                          help="redraw layouts whose narrowest gap is wider, m (1m: 0.4; "
+                               "tank: 0.2)")
+    generate.add_argument("--length", type=float, metavar="L",
+                          help="length of the obstacle band, m, ending at the finish line "
+                               "(1m: 3.6; tank: 0.85, at most 0.9)")
+    generate.add_argument("--half-width", type=float, metavar="W",
+                          help="barricades' (walls') inner faces at y = ±W, m (1m: 0.95 field, "
+                               "0.45 corridor; tank: 0.47, 0.25)")
+    generate.add_argument("--barricades", action=argparse.BooleanOptionalAction, default=True,
+                          help="a field's two barricades at y = ±W (default: on; corridors "
+                               "always have their walls)")
+    generate.add_argument("--sensor-radius", type=float, metavar="R",
+                          help="vehicle (ring sensor) radius, m (1m: 0.075; tank: 0.0375)")
+    generate.add_argument("--margin", type=float, metavar="M",
+                          help="clearance kept on each side in the narrowest gap, m "
+                               "(1m: 0.05; tank: 0.0125)")
+    generate.add_argument("--attempts", type=int, default=200, metavar="N",
+                          help="layouts to draw before giving up (default 200)")
+    generate.set_defaults(handler=_generate)
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from ..errors import ParameterError
+    from ..results.folder import atomic_write_text, prepare_output_file
+    from ..scene.generate import generate_scene
+
+    out = prepare_output_file(args.out, overwrite=args.overwrite)
+    try:
+        generated = generate_scene(
+            args.kind, seed=args.seed, scale=args.scale, materials=args.materials,
+            radius_min=args.radius_min, radius_max=args.radius_max, density=args.density,
+            count=args.count, min_gap=args.min_gap, max_narrowest_gap=args.max_narrowest_gap,
+            length=args.length, barricades=args.barricades, half_width=args.half_width,
+            sensor_radius=args.sensor_radius, margin=args.margin, attempts=args.attempts,
+        )
+    except ParameterError as error:
+        option = _GENERATE_OPTIONS.get(error.parameter)
+        if option is None:
+            raise
+        raise ParameterError(option, error.value, error.reason) from None
+    atomic_write_text(out, generated.toml())
+    print(f"wrote {out}: {generated.summary()}")
+    return 0
 
 
 def _show(args: argparse.Namespace) -> int:

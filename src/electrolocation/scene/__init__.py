@@ -1,8 +1,9 @@
 """Scenes: z-invariant obstacles (shapely geometry + material) in water at a source frequency.
 
 Build them in code (:mod:`.builders`), from a TOML scene file or the name of a shipped scene
-(:func:`load_scene`), or from a drawing (:func:`obstacles_from_bitmap`). Scenes answer clearance
-and collision queries for a sensor disc at batches of poses.
+(:func:`load_scene`), or from a drawing (:func:`obstacles_from_bitmap`), or draw random fields
+and corridors (:func:`generate_scene`, seeded). Scenes answer clearance and collision queries
+for a sensor disc at batches of poses.
 """
 
 from .bitmap import obstacles_from_bitmap, read_bitmap
@@ -20,6 +21,7 @@ from .builders import (
     wall,
 )
 from .files import load_scene, parse_scene, shipped_scenes
+from .generate import generate_scene
 from .obstacle import Circle, Ellipse, Obstacle
 from .scene import DEFAULT_FREQUENCY, Scene
 
@@ -34,6 +36,7 @@ __all__ = [
     "cluttered_corridor",
     "ellipse",
     "enclosure",
+    "generate_scene",
     "load_scene",
     "obstacle_field",
     "obstacles_from_bitmap",

@@ -6,6 +6,7 @@ adapters are built only for the drivers the configuration names.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -22,9 +23,9 @@ from ...hardware.rig import Devices, Frame, RigSettings, Workspace
 from ...hardware.signal import SignalChain
 from ...hardware.stage import GrblStage, LinuxCncStage, SimulatedStage
 from ...noise import image_noise
-from ...scenario import Scenario, load_scenario
+from ...scenario import RECEPTOR_NOISE_TERMS, Scenario, load_scenario
 
-__all__ = ["STREAMS", "RigSetup", "resolve_scenario", "set_up"]
+__all__ = ["STREAMS", "RigSetup", "resolve_scenario", "set_up", "warn_ignored_sensor_noise"]
 
 #: Spawn keys of the random streams derived from the seed (recorded with every result).
 STREAMS = {"sensor hardware": 0, "run noise": 1, "calibration noise": 2, "check noise": 3}
@@ -78,6 +79,54 @@ def resolve_scenario(config: RigConfig) -> Scenario:
         "estimator": base.estimator.model_copy(update=estimator),
     })
     return type(base).model_validate(updated.model_dump())
+
+
+#: ``[sensor.noise]`` terms that add noise (``samples`` and ``seed`` only shape it).
+_SENSOR_NOISE_TERMS = ("noise", "gain_tolerance", "offset_spread", "drift_rate", "quantum")
+
+
+def warn_ignored_sensor_noise(scenario: Scenario) -> str | None:
+    """Warn that a rig run ignores the scenario's ``[sensor.noise]``, if it sets any term.
+
+    The rig's readings carry the DAQ's own noise — on a simulated DAQ, that of the rig
+    config's ``[simulation]`` (``noise`` and ``gain_tolerance`` are the terms the two sections
+    share) — so a non-zero ``[sensor.noise]`` term would silently do nothing.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the rig runs.
+
+    Returns
+    -------
+    str or None
+        The warning's message, or None when every term is zero (no warning).
+
+    Warns
+    -----
+    UserWarning
+        Naming the non-zero ``[sensor.noise]`` terms and the ``--rig-set simulation.…``
+        options that set the shared ones on the simulated DAQ.
+    """
+    section = scenario.sensor.noise
+    set_terms = {name: getattr(section, name) for name in _SENSOR_NOISE_TERMS
+                 if getattr(section, name)}
+    if not set_terms:
+        return None
+    listed = ", ".join(f"{name}={value:g}" for name, value in set_terms.items())
+    shared = {name: value for name, value in set_terms.items() if name in RECEPTOR_NOISE_TERMS}
+    options = " ".join(f"--rig-set simulation.{name}={value:g}"
+                       for name, value in shared.items()) or "--rig-set simulation.noise=..."
+    others = [name for name in set_terms if name not in RECEPTOR_NOISE_TERMS]
+    message = (
+        f"the scenario's [sensor.noise] ({listed}) is ignored by `electrolocation rig run`: the "
+        "rig's readings carry the DAQ's own noise, which on a simulated DAQ is the rig "
+        f"config's [simulation] noise; set it there instead, e.g. {options}"
+        + (f" ({', '.join(others)} of [sensor.noise] act on simulated images only and have no "
+           "rig counterpart)" if others else "")
+    )
+    warnings.warn(message, UserWarning, stacklevel=2)
+    return message
 
 
 def _workspace(config: RigConfig, scenario: Scenario, frame: Frame) -> Workspace:

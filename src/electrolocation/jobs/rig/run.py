@@ -28,7 +28,7 @@ from ...results import build_summary, metrics_with_convergence, plain, trajector
 from ...results.folder import ResultsFolder
 from ...scenario import dump_scenario
 from .calibrate import _calibration_for
-from .rigsetup import STREAMS, RigSetup, set_up
+from .rigsetup import STREAMS, RigSetup, set_up, warn_ignored_sensor_noise
 
 __all__ = ["RIG_FILES", "SessionResult", "check_trials", "run_session", "timing_table"]
 
@@ -194,6 +194,7 @@ def run_session(config: RigConfig, out: Path | ResultsFolder, *, real_time: bool
     shield = getattr(interrupts, "deferred", None)
     try:
         scenario = setup.scenario
+        warn_ignored_sensor_noise(scenario)
         # the starts must be in the water, as for a simulated run (exit 2, naming the entry)
         check_initial_poses(setup.assembly.model, setup.assembly.sensor,
                             scenario.simulation.initial_poses, source=scenario.name)
