@@ -172,7 +172,8 @@ def build_model(environment: Environment, sensor: RingSensor | None = None, *,
         from .field.fast import scene_model
 
         return scene_model(scene, sensor, dimension=env.dimension, panel_size=env.panel_size,
-                           depth=env.depth, missing="direct", progress=progress)
+                           depth=env.depth, bounds=env.region, missing="direct",
+                           progress=progress)
     return BemModel(scene, dimension=env.dimension, panel_size=env.panel_size, depth=env.depth)
 
 

@@ -104,6 +104,18 @@ class SceneEnvironment(_Section):
     scene_model: Literal["fast", "direct"] = Field(
         "fast", description="fast: the BEM tabulated once and cached "
         "(electrolocation.field.fast); direct: a BEM solve per image")
+    region: tuple[float, float, float, float] | None = Field(
+        None, description="m, [xmin, ymin, xmax, ymax] the fast model tabulates (the water "
+        "the vehicle can reach); default the scene's bounds widened by 0.15 m. Poses outside "
+        "are solved directly")
+
+    @field_validator("region")
+    @classmethod
+    def _check_region(cls, value):
+        if value is not None and not (all(math.isfinite(v) for v in value)
+                                      and value[2] > value[0] and value[3] > value[1]):
+            raise ValueError("must be finite with xmax > xmin and ymax > ymin")
+        return value
 
 
 Environment = Annotated[

@@ -140,9 +140,16 @@ def test_tabulated_cells_keep_their_clearance(models):
     """No tabulated point lets the sensor disc nearer an obstacle than node_clearance."""
     model = models["mixed"]
     table = model.table
+    assert table.collars, "the mixed scene's cylinders should have collars"
     rng = np.random.default_rng(5)
     u = rng.uniform(0, 1, (len(table.leaf_lo), 20, 1))
     points = table.leaf_lo[:, None, :] + u * (table.leaf_hi - table.leaf_lo)[:, None, :]
+    for number, tree in enumerate(table.collars):  # collar leaves are in (α, r)
+        leaves = tree.leaf[tree.leaf >= 0]
+        alpha, r = points[leaves, :, 0], points[leaves, :, 1]
+        centre = table.collar_centre[number]
+        points[leaves] = np.stack([centre[0] + r * np.cos(alpha),
+                                   centre[1] + r * np.sin(alpha)], axis=-1)
     gap = model.scene.clearance(np.concatenate([points, 0 * points[..., :1]], axis=-1),
                                 SENSOR.radius)
     assert gap.min() >= COARSE.node_clearance * PANEL * (1 - 1e-6)
@@ -180,21 +187,43 @@ def test_fourier_coefficients_reproduce_the_samples():
     np.testing.assert_allclose(rebuilt, samples, atol=1e-13)
 
 
-def test_cell_tree_locates_points_in_their_leaves(models):
-    table = models["mixed"].table
-    rng = np.random.default_rng(8)
-    x0, y0, x1, y1 = REGION
-    points = np.column_stack([rng.uniform(x0 - 0.01, x1 + 0.01, 500),
-                              rng.uniform(y0 - 0.01, y1 + 0.01, 500)])
-    leaf = table.tree.locate(points)
+def _check_locate(tree, table, points):
+    leaf = tree.locate(points)
     found = leaf >= 0
     assert found.any() and not found.all()
     lo, hi = table.leaf_lo[leaf[found]], table.leaf_hi[leaf[found]]
     assert np.all((points[found] >= lo - 1e-12) & (points[found] <= hi + 1e-12))
-    # brute force: a point in no tabulated leaf box is reported unresolved
-    inside = np.any(np.all((points[:, None, :] >= table.leaf_lo[None] - 1e-12)
-                           & (points[:, None, :] < table.leaf_hi[None] + 1e-12), axis=-1), axis=1)
+    # brute force: a point in none of this tree's tabulated leaf boxes is reported unresolved
+    own = tree.leaf[tree.leaf >= 0]
+    inside = np.any(np.all((points[:, None, :] >= table.leaf_lo[None, own] - 1e-12)
+                           & (points[:, None, :] < table.leaf_hi[None, own] + 1e-12), axis=-1),
+                    axis=1)
     assert np.array_equal(found, inside)
+
+
+def test_cell_tree_locates_points_in_their_leaves(models):
+    plain = _build(CASES["conducting"][0], settings=FastSettings(
+        nodes=5, rotations=2, tolerance=1e-2, max_cell=0.06, discs=False))
+    assert not plain.table.collars and plain.table.discs is None
+    rng = np.random.default_rng(8)
+    x0, y0, x1, y1 = REGION
+    points = np.column_stack([rng.uniform(x0 - 0.01, x1 + 0.01, 500),
+                              rng.uniform(y0 - 0.01, y1 + 0.01, 500)])
+    _check_locate(plain.table.tree, plain.table, points)
+    # a collar's tree, in its (α, r) coordinates
+    table = models["mixed"].table
+    inner, outer = table.collar_inner[0], table.collar_outer[0]
+    polar = np.column_stack([rng.uniform(-np.pi, np.pi, 500),
+                             rng.uniform(inner - 0.01, outer + 0.01, 500)])
+    _check_locate(table.collars[0], table, polar)
+    # and the plain table is accurate too (the whole scene tabulated, no cylinder split off)
+    poses = _random_poses(plain.scene, np.random.default_rng(12))
+    poses = poses[plain.resolved(poses)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AccuracyWarning)
+        reference = plain.direct.image(SENSOR, poses)
+    error = np.abs(plain.image(SENSOR, poses) - reference).max(axis=-1) / np.ptp(reference, axis=-1)
+    assert len(poses) > 20 and error.max() <= 0.01
 
 
 def test_settings_are_validated():
@@ -220,6 +249,28 @@ def test_scenarios_choose_the_scene_model():
     assert direct.environment.scene_model == "direct"
     with pytest.raises(ConfigError):
         load_scenario("field-conductive", ["environment.scene_model='quick'"])
+
+
+def test_a_scenario_region_is_what_the_fast_model_tabulates(monkeypatch):
+    from electrolocation import assembly
+    from electrolocation.errors import ConfigError
+    from electrolocation.field import fast
+    from electrolocation.scenario import load_scenario
+
+    scenario = load_scenario("field-conductive")
+    assert scenario.environment.region == (-0.4, -0.95, 4.4, 0.95)  # between the barricades
+    seen = {}
+
+    def capture(scene, sensor, **options):
+        seen.update(options)
+        return "model"
+
+    monkeypatch.setattr(fast, "scene_model", capture)
+    assert assembly.build_model(scenario.environment, RingSensor()) == "model"
+    assert seen["bounds"] == (-0.4, -0.95, 4.4, 0.95)
+    for bad in ("[0.0, 0.0, -1.0, 1.0]", "[0.0, 0.0, 1.0]", "[0.0, 0.0, inf, 1.0]"):
+        with pytest.raises(ConfigError, match="region"):
+            load_scenario("field-conductive", [f"environment.region={bad}"])
 
 
 def test_signed_distance_matches_the_scene():

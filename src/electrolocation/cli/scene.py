@@ -233,7 +233,8 @@ def _build(args: argparse.Namespace) -> int:
             raise ParameterError("--scenario", args.scenario, "has no scene environment")
         scene = load_scene(env.scene, roles=env.roles)
         sensor = RingSensor(receptors=scenario.sensor.receptors, radius=scenario.sensor.radius)
-        options = {"dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth}
+        options = {"dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth,
+                   "bounds": env.region}
     else:
         scene = load_scene(args.scene)
         sensor = RingSensor(receptors=args.receptors, radius=args.sensor_radius)

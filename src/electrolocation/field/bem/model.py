@@ -95,6 +95,10 @@ class BemModel:
         must resolve; default ``panel_size``.
     k_step : float, default 0.5
         Step of the trapezoidal rule in ``ln k`` (:mod:`.quadrature`).
+    scene_size : float, optional
+        Size (m) that sets the smallest wavenumber of the 2.5d rule, default the scene's own.
+        Models of parts of a larger scene pass the larger scene's size to share its rule (the
+        fast scene model's isolated cylinders do).
     perfect_conductor_contrast : float, default 10⁶
         ``|κ|`` from which obstacles are perfect conductors (:mod:`.panels`).
     chunk : int, default 256
@@ -106,6 +110,7 @@ class BemModel:
         electrodes: str = "ring", dipole_length: float | None = None,
         depth: float | None = None, sensor_depth: float | None = None,
         min_distance: float | None = None, k_step: float = 0.5,
+        scene_size: float | None = None,
         perfect_conductor_contrast: float = PERFECT_CONDUCTOR_CONTRAST, chunk: int = 256,
     ) -> None:
         if not isinstance(scene, Scene):
@@ -119,7 +124,8 @@ class BemModel:
         distance = panel_size if min_distance is None else check_positive(
             "min_distance", min_distance)
         self._panels = discretise(scene, panel_size, perfect_conductor_contrast)
-        self._rule = self._make_rule(depth, sensor_depth, distance, k_step)
+        size = scene.size if scene_size is None else check_positive("scene_size", scene_size)
+        self._rule = self._make_rule(depth, sensor_depth, distance, k_step, size)
         self._check_posed()
         self._warn_thin_insulators()
         if self._panels.count == 0:
@@ -133,7 +139,7 @@ class BemModel:
         ) if self._panels.count else ()
         self._setup_seconds = time.perf_counter() - start
 
-    def _make_rule(self, depth, sensor_depth, distance, k_step) -> ModalRule:
+    def _make_rule(self, depth, sensor_depth, distance, k_step, size) -> ModalRule:
         if self._dimension == "2d":
             for name, value in (("depth", depth), ("sensor_depth", sensor_depth)):
                 if value is not None:
@@ -146,7 +152,7 @@ class BemModel:
         if sensor_depth is not None:
             raise ParameterError("sensor_depth", sensor_depth, "needs a finite depth")
         return cosine_transform_rule(min_distance=distance,
-                                     scene_size=max(self._scene.size, 0.5), step=k_step)
+                                     scene_size=max(size, 0.5), step=k_step)
 
     def _check_posed(self) -> None:
         insulating = [b for b in self._panels.bodies

@@ -120,7 +120,7 @@ def scene_model(
     start = time.perf_counter()
     direct = BemModel(scene, **bem_settings)
     table = build_table(direct, sensor, settings, panel_size=panel_size, bounds=bounds,
-                        progress=progress)
+                        progress=progress, bem_settings=bem_settings)
     seconds = time.perf_counter() - start
     if cache:
         save_table(path, key, table, {

@@ -27,6 +27,7 @@ Each round of refinement is one batch of BEM solves over all new nodes.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from ..._validation import check_int_at_least, check_nonnegative, check_positive
 from ...errors import AccuracyWarning, ParameterError
 from ...sensor import RingSensor
 from .chebyshev import chebyshev_points, trailing_coefficients
+from .discs import DiscTable, build_discs, disc_obstacles
 from .tree import UNRESOLVED, CellTree
 
 __all__ = ["FastSettings", "Table", "build_table"]
@@ -60,9 +62,12 @@ class FastSettings:
         smallest peak-to-peak image at a cell's nodes. A cell whose estimate still exceeds this
         at ``min_cell``, or whose angular series is too short (the two highest harmonics above
         this), is left to the direct solve.
-    node_clearance : float, default 0.5
+    node_clearance : float, default 1.0
         Smallest clearance of the sensor disc from an obstacle at any tabulated point, in panel
-        lengths of that obstacle (its own ``panel_size`` or the solver's).
+        lengths of that obstacle (its own ``panel_size`` or the solver's): where the direct
+        model is accurate to 1 %. Closer, its images carry a panel-scale ripple along the
+        boundary (about ``exp(−2π d/h)``), which a table would have to resolve cell by cell;
+        poses there are solved directly.
     min_cell : float, optional
         Cells are not halved below this size (m); default the panel size.
     max_cell : float, default 0.4
@@ -71,16 +76,33 @@ class FastSettings:
         The region is the scene's bounds widened by this much on every side, m.
     batch : int, default 128
         Poses per call of the direct solver while building (memory of its right-hand sides).
+    discs : bool, default True
+        Split off the scene's separate circles (:mod:`.discs`): their isolated images are
+        tabulated in polar coordinates, the rest of the image is tabulated on collars around
+        them (polar cells) and on the rectangular tree elsewhere.
+    collar : float, default 0.1
+        Largest radial width of a collar, m (narrower where another obstacle is closer).
+    disc_rotations, disc_ripple, disc_nodes : int, default 8, 8, 10
+        Headings per node, angles around the circle per panel period, and Chebyshev nodes per
+        radial interval of the isolated cylinders' tables.
+    disc_tolerance : float, default 1e-4
+        Target error of those tables, relative to their smallest peak-to-peak image.
     """
 
     nodes: int = 7
     rotations: int = 2
     tolerance: float = 1e-2
-    node_clearance: float = 0.5
+    node_clearance: float = 1.0
     min_cell: float | None = None
     max_cell: float = 0.4
     margin: float = 0.15
     batch: int = 128
+    discs: bool = True
+    collar: float = 0.1
+    disc_rotations: int = 8
+    disc_ripple: int = 8
+    disc_nodes: int = 10
+    disc_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", check_int_at_least("nodes", self.nodes, 3))
@@ -93,6 +115,12 @@ class FastSettings:
         object.__setattr__(self, "max_cell", check_positive("max_cell", self.max_cell))
         object.__setattr__(self, "margin", check_nonnegative("margin", self.margin))
         object.__setattr__(self, "batch", check_int_at_least("batch", self.batch, 1))
+        object.__setattr__(self, "discs", bool(self.discs))
+        object.__setattr__(self, "collar", check_nonnegative("collar", self.collar))
+        for name, least in (("disc_rotations", 1), ("disc_ripple", 1), ("disc_nodes", 3)):
+            object.__setattr__(self, name, check_int_at_least(name, getattr(self, name), least))
+        object.__setattr__(self, "disc_tolerance",
+                           check_positive("disc_tolerance", self.disc_tolerance))
 
 
 
@@ -117,7 +145,18 @@ class Table:
     node_positions : numpy.ndarray, shape ``(N, 2)``
         Where the nodes are, m.
     solves : int
-        Number of direct poses solved to build it.
+        Number of direct poses solved to build it (of the whole scene).
+    discs : DiscTable, optional
+        The isolated cylinders whose images are added to the tabulated rest.
+    collars : tuple of CellTree
+        Trees of the collars, in coordinates ``(α, r)`` about ``collar_centre``.
+    collar_centre : numpy.ndarray, shape ``(C, 2)``
+        Centres of the collars, m.
+    collar_inner, collar_outer : numpy.ndarray, shape ``(C,)``
+        Radii between which each collar serves poses, m.
+
+    Leaves of the rectangular tree have ``leaf_lo``/``leaf_hi`` in ``(x, y)``; leaves of a
+    collar in its ``(α, r)``.
     """
 
     tree: CellTree
@@ -128,6 +167,11 @@ class Table:
     node_values: np.ndarray
     node_positions: np.ndarray
     solves: int
+    discs: DiscTable | None = None
+    collars: tuple = ()
+    collar_centre: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    collar_inner: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    collar_outer: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     @property
     def harmonics(self) -> int:
@@ -138,9 +182,10 @@ class Table:
     def nbytes(self) -> int:
         """Memory held by the arrays, bytes."""
         arrays = [self.leaf_lo, self.leaf_hi, self.leaf_nodes, self.leaf_error, self.node_values,
-                  self.node_positions, self.tree.roots, self.tree.axis, self.tree.split,
-                  self.tree.children, self.tree.leaf]
-        return int(sum(a.nbytes for a in arrays))
+                  self.node_positions, self.collar_centre, self.collar_inner, self.collar_outer]
+        for tree in (self.tree, *self.collars):
+            arrays += [tree.roots, tree.axis, tree.split, tree.children, tree.leaf]
+        return int(sum(a.nbytes for a in arrays)) + (self.discs.nbytes if self.discs else 0)
 
 
 def fourier_coefficients(samples: np.ndarray) -> np.ndarray:
@@ -168,22 +213,54 @@ def fourier_coefficients(samples: np.ndarray) -> np.ndarray:
     return np.concatenate([a, b], axis=-1)
 
 
+@dataclass(frozen=True)
+class _Chart:
+    """Coordinates of one tree: ``(x, y)`` (``centre`` None) or ``(α, r)`` about ``centre``."""
+
+    centre: tuple[float, float] | None = None
+    inner: float = 0.0
+    outer: float = 0.0
+    own: int = -1
+
+    def to_xy(self, uv: np.ndarray) -> np.ndarray:
+        if self.centre is None:
+            return uv
+        return np.column_stack([self.centre[0] + uv[:, 1] * np.cos(uv[:, 0]),
+                                self.centre[1] + uv[:, 1] * np.sin(uv[:, 0])])
+
+    def polygons(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        if self.centre is None:
+            return shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+        t = np.linspace(0.0, 1.0, 17)
+        out = []
+        for a, b in zip(lo, hi, strict=True):
+            angle = a[0] + (b[0] - a[0]) * t
+            ring = np.concatenate([
+                np.column_stack([angle, np.full_like(t, a[1])]),
+                np.column_stack([angle[::-1], np.full_like(t, b[1])])])
+            out.append(shapely.Polygon(self.to_xy(ring)))
+        return np.array(out, dtype=object)
+
+    def metres(self, extent: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Extents of cells in metres (arc length at the outer radius for α)."""
+        if self.centre is None:
+            return extent
+        return np.column_stack([extent[:, 0] * hi[:, 1], extent[:, 1]])
+
+
 class _Builder:
     """Mutable state of one build (kept local to :func:`build_table`)."""
 
     def __init__(self, bem, sensor: RingSensor, settings: FastSettings, panel_size: float,
-                 progress: bool) -> None:
+                 progress: bool, baseline=None) -> None:
         self.bem = bem
+        self.baseline = baseline
         self.unit = RingSensor(receptors=sensor.receptors, radius=sensor.radius, current=1.0)
         self.settings = settings
         self.progress = progress
         self.min_cell = panel_size if settings.min_cell is None else settings.min_cell
         self.clearance = settings.node_clearance * np.array(
             [panel_size if o.panel_size is None else o.panel_size for o in bem.scene.obstacles])
-        self.axis: list[int] = []
-        self.split: list[float] = []
-        self.children: list[list[int]] = []
-        self.leaf: list[int] = []
         self.keys: dict[tuple[int, int], int] = {}
         self.values: list[np.ndarray] = []
         self.positions: list[np.ndarray] = []
@@ -193,7 +270,15 @@ class _Builder:
         self.solves = 0
         self.points = chebyshev_points(settings.nodes)
         self.geometries = np.array([o.geometry for o in bem.scene.obstacles], dtype=object)
+        self.collars: list[_Chart] = []
         self.bar = None
+        self._reset_tree()
+
+    def _reset_tree(self) -> None:
+        self.axis: list[int] = []
+        self.split: list[float] = []
+        self.children: list[list[int]] = []
+        self.leaf: list[int] = []
 
     def new_cell(self) -> int:
         self.axis.append(-1)
@@ -212,31 +297,75 @@ class _Builder:
         lower_hi[axis] = middle
         return [(first, lo, lower_hi), (second, upper_lo, hi)]
 
-    def classify(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per cell: fully tabulable (exact min clearance ≥ limit), and hopeless (max < limit)."""
+    def classify(self, chart: _Chart, lo: np.ndarray,
+                 hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per cell: fully tabulable, and not to be tabulated.
+
+        Tabulable: the exact minimum clearance is at least the limit. Not to be tabulated: some
+        obstacle is too close everywhere in it, or (on the rectangular tree) a collar holds it.
+        """
         radius = self.unit.radius
         if not len(self.geometries):
             full = np.ones(len(lo), dtype=bool)
             return full, ~full
-        boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-        gap = shapely.distance(boxes[:, None], self.geometries[None, :]) - radius
+        cells = chart.polygons(lo, hi)
+        gap = shapely.distance(cells[:, None], self.geometries[None, :]) - radius
+        if chart.own >= 0:
+            gap[:, chart.own] = np.inf  # r ≥ inner keeps the clearance from its own cylinder
         full = np.all(gap >= self.clearance[None, :], axis=1)
-        centre = shapely.points(0.5 * (lo + hi))
-        half = 0.5 * np.hypot(*(hi - lo).T)
-        # the largest clearance in the cell is at most the centre's distance + half diagonal
-        # (inside an obstacle the distance to its polygon is 0, an upper bound too)
+        centre = shapely.centroid(cells)
+        half = shapely.hausdorff_distance(centre, cells)  # ≥ the farthest point of the cell
         upper = shapely.distance(centre[:, None], self.geometries[None, :]) + half[:, None]
+        if chart.own >= 0:
+            upper[:, chart.own] = np.inf
         hopeless = np.any(upper - radius < self.clearance[None, :], axis=1)
-        return full, hopeless & ~full
+        if chart.centre is None and self.collars:
+            corners = np.stack([lo, np.column_stack([lo[:, 0], hi[:, 1]]), hi,
+                                np.column_stack([hi[:, 0], lo[:, 1]])], axis=1)  # (C, 4, 2)
+            for collar in self.collars:
+                distance = np.hypot(corners[..., 0] - collar.centre[0],
+                                    corners[..., 1] - collar.centre[1])
+                hopeless |= np.all(distance <= collar.outer, axis=1)
+        return full & ~hopeless, hopeless
 
-    def node_rows(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def separating_axes(self, chart: _Chart, lo: np.ndarray, hi: np.ndarray,
+                        metres: np.ndarray) -> np.ndarray:
+        """The axis to halve each cell that straddles the clearance limit across (−1: none).
+
+        The halving whose two halves leave the most area decided (tabulable or not to be
+        tabulated): across a straight wall that is the cut parallel to it, so cells along walls
+        become strips instead of squares of ``min_cell`` (each of which costs a full set of
+        nodes). Ties go to the longer side. A cut parallel to the limit is allowed down to a
+        quarter of ``min_cell``: such strips are few.
+        """
+        count = len(lo)
+        score = np.full((count, 2), -1.0)
+        middle = 0.5 * (lo + hi)
+        for axis in (0, 1):
+            upper_lo, lower_hi = lo.copy(), hi.copy()
+            upper_lo[:, axis] = middle[:, axis]
+            lower_hi[:, axis] = middle[:, axis]
+            full_a, hopeless_a = self.classify(chart, lo, lower_hi)
+            full_b, hopeless_b = self.classify(chart, upper_lo, hi)
+            decided = (full_a | hopeless_a).astype(float) + (full_b | hopeless_b)
+            score[:, axis] = decided + 1e-3 * (metres[:, axis] >= metres[:, 1 - axis])
+        axes = score.argmax(axis=1)
+        limit = np.where(score.max(axis=1) >= 1.0, 0.25, 1.0) * self.min_cell * (1 + 1e-9)
+        chosen = metres[np.arange(count), axes]
+        fallback = 1 - axes
+        axes = np.where(chosen > limit, axes,
+                        np.where(metres[np.arange(count), fallback] > self.min_cell * (1 + 1e-9),
+                                 fallback, -1))
+        return axes
+
+    def node_rows(self, chart: _Chart, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Rows of the nodes of cells ``(C, p, p)``, solving the new ones in one batch."""
         p = self.settings.nodes
         u = 0.5 * (self.points + 1.0)
         x = lo[:, 0, None] + (hi[:, 0] - lo[:, 0])[:, None] * u[None, :]
         y = lo[:, 1, None] + (hi[:, 1] - lo[:, 1])[:, None] * u[None, :]
-        xy = np.stack(np.broadcast_arrays(x[:, :, None], y[:, None, :]), axis=-1)
-        flat = xy.reshape(-1, 2)
+        uv = np.stack(np.broadcast_arrays(x[:, :, None], y[:, None, :]), axis=-1)
+        flat = chart.to_xy(uv.reshape(-1, 2))
         keys = np.round(flat / 1e-9).astype(np.int64)
         rows = np.empty(len(flat), dtype=np.int64)
         new_points = []
@@ -255,68 +384,129 @@ class _Builder:
             self.keys.update(pending)
         return rows.reshape(len(lo), p, p)
 
-    def solve(self, points: np.ndarray) -> None:
-        rotations = self.settings.rotations
-        m = self.unit.receptors
-        count = m * rotations
-        headings = 2.0 * np.pi * np.arange(rotations) / count
-        poses = np.column_stack([np.repeat(points, rotations, axis=0),
-                                 np.tile(headings, len(points))])
-        images = np.empty((len(poses), m))
+    def direct(self, poses: np.ndarray) -> np.ndarray:
+        """Images per ampere of poses ``(P, 3)`` from the direct model, in batches."""
+        images = np.empty((len(poses), self.unit.receptors))
         for first in range(0, len(poses), self.settings.batch):
             part = slice(first, first + self.settings.batch)
             with warnings.catch_warnings():
-                # nodes between node_clearance and one panel length: the direct model warns
-                # there, and the fast model is compared with exactly that model
+                # the fast model is compared with exactly the direct model, warnings and all
                 warnings.simplefilter("ignore", AccuracyWarning)
                 images[part] = self.bem.image(self.unit, poses[part])
             if self.bar is not None:
                 self.bar.update(len(poses[part]))
         self.solves += len(poses)
-        # sample i = k·K + j is receptor k of heading j: the angle 2π(j + kK)/M
-        samples = images.reshape(len(points), rotations, m).transpose(0, 2, 1).reshape(
-            len(points), count)
-        coefficients = fourier_coefficients(samples)
+        if self.baseline is not None:
+            return images, images - self.baseline(self.unit, poses)
+        return images, images
+
+    def solve(self, points: np.ndarray) -> None:
+        """Tabulate new nodes, one heading first.
+
+        The other headings are solved only where the ``m`` angles of one solve leave more than
+        a quarter of the tolerance in their two highest harmonics.
+        """
+        rotations = self.settings.rotations
+        m = self.unit.receptors
+        count = m * rotations
         half = count // 2
+        headings = 2.0 * np.pi * np.arange(rotations) / count
+        first_full, first_rest = self.direct(np.column_stack([points, np.zeros(len(points))]))
+        coarse = fourier_coefficients(first_rest)                    # harmonics ≤ m/2
+        scale = first_full.max(axis=1) - first_full.min(axis=1)
+        tail = np.abs(coarse[:, m // 2]) + np.abs(coarse[:, m // 2 - 1]) + np.abs(coarse[:, -1])
+        coefficients = np.zeros((len(points), count))
+        coefficients[:, : m // 2 + 1] = coarse[:, : m // 2 + 1]
+        coefficients[:, half + 1: half + m // 2] = coarse[:, m // 2 + 1:]
+        more = np.flatnonzero(tail > 0.25 * self.settings.tolerance * np.maximum(scale, 1e-300))
+        if rotations > 1 and more.size:
+            poses = np.column_stack([np.repeat(points[more], rotations - 1, axis=0),
+                                     np.tile(headings[1:], more.size)])
+            full, rest = self.direct(poses)
+            # sample i = k·K + j is receptor k of heading j: the angle 2π(j + kK)/M
+            samples_full = np.concatenate([first_full[more, None, :],
+                                           full.reshape(more.size, rotations - 1, m)], axis=1)
+            samples_rest = np.concatenate([first_rest[more, None, :],
+                                           rest.reshape(more.size, rotations - 1, m)], axis=1)
+            samples_full = samples_full.transpose(0, 2, 1).reshape(more.size, count)
+            samples_rest = samples_rest.transpose(0, 2, 1).reshape(more.size, count)
+            coefficients[more] = fourier_coefficients(samples_rest)
+            scale[more] = samples_full.max(axis=1) - samples_full.min(axis=1)
+            fine = np.abs(coefficients[more, half]) + np.abs(coefficients[more, half - 1])
+            if half > 1:
+                fine = fine + np.abs(coefficients[more, -1])
+            tail[more] = fine
         self.values.extend(coefficients)
         self.positions.extend(points)
-        self.scale.extend(samples.max(axis=1) - samples.min(axis=1))
-        tail = np.abs(coefficients[:, half]) + np.abs(coefficients[:, half - 1])
-        if half > 1:
-            tail = tail + np.abs(coefficients[:, -1])
+        self.scale.extend(scale)
         self.angular.extend(tail)
 
-    def run(self, bounds: tuple[float, float, float, float]) -> Table:
-        settings = self.settings
-        xmin, ymin, xmax, ymax = bounds
-        size = np.array([xmax - xmin, ymax - ymin])
-        shape = np.maximum(1, np.ceil(size / settings.max_cell - 1e-9)).astype(np.int64)
-        root_size = size / shape
-        roots = []
-        pending = []
+    def grow(self, chart: _Chart, origin: np.ndarray, root_size: np.ndarray,
+             shape: np.ndarray) -> CellTree:
+        """Grow the tree of one chart from its grid of root cells."""
+        self._reset_tree()
+        roots, pending = [], []
         for i in range(shape[0]):
             for j in range(shape[1]):
                 index = self.new_cell()
                 roots.append(index)
-                lo = np.array([xmin, ymin]) + root_size * [i, j]
+                lo = origin + root_size * [i, j]
                 pending.append((index, lo, lo + root_size))
+        while pending:
+            pending = self.round(chart, pending)
+        return CellTree(
+            origin=np.asarray(origin, dtype=float), root_size=np.asarray(root_size, dtype=float),
+            root_shape=np.asarray(shape, dtype=np.int64), roots=np.array(roots, dtype=np.int64),
+            axis=np.array(self.axis, dtype=np.int8), split=np.array(self.split),
+            children=np.array(self.children, dtype=np.int64),
+            leaf=np.array(self.leaf, dtype=np.int64),
+        )
+
+    def plan_collars(self, discs: DiscTable, indices: list[int],
+                     bounds: tuple[float, float, float, float]) -> None:
+        """Plan one collar per isolated cylinder near the region, as wide as others allow."""
+        radius = self.unit.radius
+        region = shapely.box(*bounds)
+        for d, index in enumerate(indices):
+            if shapely.distance(region, shapely.Point(*discs.centre[d])) >= (
+                    float(discs.inner[d]) + self.settings.collar):
+                continue
+            centre = shapely.Point(*discs.centre[d])
+            others = [j for j in range(len(self.geometries)) if j != index]
+            room = np.inf
+            if others:
+                room = float(np.min(shapely.distance(centre, self.geometries[others])
+                                    - radius - self.clearance[others]))
+            outer = min(float(discs.inner[d]) + self.settings.collar, room)
+            if outer - float(discs.inner[d]) >= 2.0 * self.min_cell:
+                self.collars.append(_Chart(tuple(discs.centre[d]), float(discs.inner[d]),
+                                           outer, index))
+
+    def run(self, bounds: tuple[float, float, float, float],
+            discs: DiscTable | None = None, indices: list[int] | None = None) -> Table:
+        settings = self.settings
+        xmin, ymin, xmax, ymax = bounds
+        if discs is not None and discs.count:
+            self.plan_collars(discs, indices, bounds)
         if self.progress:
             from tqdm.auto import tqdm
 
             self.bar = tqdm(desc=f"fast model of {self.bem.scene.name!r}", unit="pose",
                             leave=False)
         try:
-            while pending:
-                pending = self.round(pending)
+            collars = []
+            for collar in self.collars:
+                sectors = max(4, int(np.ceil(2.0 * np.pi * collar.outer / settings.max_cell)))
+                collars.append(self.grow(
+                    collar, np.array([-np.pi, collar.inner]),
+                    np.array([2.0 * np.pi / sectors, collar.outer - collar.inner]),
+                    np.array([sectors, 1])))
+            size = np.array([xmax - xmin, ymax - ymin])
+            shape = np.maximum(1, np.ceil(size / settings.max_cell - 1e-9)).astype(np.int64)
+            tree = self.grow(_Chart(), np.array([xmin, ymin]), size / shape, shape)
         finally:
             if self.bar is not None:
                 self.bar.close()
-        tree = CellTree(
-            origin=np.array([xmin, ymin]), root_size=root_size, root_shape=shape,
-            roots=np.array(roots, dtype=np.int64), axis=np.array(self.axis, dtype=np.int8),
-            split=np.array(self.split), children=np.array(self.children, dtype=np.int64),
-            leaf=np.array(self.leaf, dtype=np.int64),
-        )
         p, count = settings.nodes, self.unit.receptors * settings.rotations
         if self.leaves:
             leaf_lo, leaf_hi, leaf_nodes, leaf_error = (np.array(v) for v in zip(*self.leaves,
@@ -327,40 +517,47 @@ class _Builder:
         values = np.array(self.values) if self.values else np.zeros((0, count))
         positions = np.array(self.positions) if self.positions else np.zeros((0, 2))
         return Table(tree, leaf_lo, leaf_hi, leaf_nodes.astype(np.int32), leaf_error, values,
-                     positions, self.solves)
+                     positions, self.solves, discs=discs, collars=tuple(collars),
+                     collar_centre=np.array([c.centre for c in self.collars]).reshape(-1, 2),
+                     collar_inner=np.array([c.inner for c in self.collars]),
+                     collar_outer=np.array([c.outer for c in self.collars]))
 
-    def round(self, pending: list) -> list:
+    def round(self, chart: _Chart, pending: list) -> list:
         index = np.array([c[0] for c in pending])
         lo = np.array([c[1] for c in pending])
         hi = np.array([c[2] for c in pending])
-        full, hopeless = self.classify(lo, hi)
+        full, hopeless = self.classify(chart, lo, hi)
         extent = hi - lo
-        longest = extent.argmax(axis=1)
+        metres = chart.metres(extent, hi)
         following = []
-        mixed = ~full & ~hopeless
-        for c in np.flatnonzero(mixed):
-            if extent[c, longest[c]] > self.min_cell * (1 + 1e-9):
-                following += self.halve(int(index[c]), lo[c], hi[c], int(longest[c]))
+        mixed = np.flatnonzero(~full & ~hopeless)
+        if mixed.size:
+            axes = self.separating_axes(chart, lo[mixed], hi[mixed], metres[mixed])
+            for c, axis in zip(mixed, axes, strict=True):
+                if axis >= 0:
+                    following += self.halve(int(index[c]), lo[c], hi[c], int(axis))
         tabulate = np.flatnonzero(full)
         if not tabulate.size:
             return following
-        rows = self.node_rows(lo[tabulate], hi[tabulate])
+        rows = self.node_rows(chart, lo[tabulate], hi[tabulate])
         values = np.array(self.values)[rows]  # (C, p, p, M)
-        scale = np.array(self.scale)[rows].reshape(len(tabulate), -1).min(axis=1)
-        angular = np.array(self.angular)[rows].reshape(len(tabulate), -1).max(axis=1)
-        along_x, along_y = trailing_coefficients(values)
         floor = 1e-9 * max(float(np.max(self.scale)), 1e-300)
-        scale = np.maximum(scale, floor)
+        node_scale = np.maximum(np.array(self.scale)[rows].reshape(len(tabulate), -1), floor)
+        scale = node_scale.min(axis=1)
+        # the angular series' error at a node, relative to that node's own peak-to-peak
+        angular = (np.array(self.angular)[rows].reshape(len(tabulate), -1)
+                   / node_scale).max(axis=1)
+        along_x, along_y = trailing_coefficients(values)
         tolerance = self.settings.tolerance
         for n, c in enumerate(tabulate):
             error = np.array([along_x[n], along_y[n]]) / scale[n]
             order = np.argsort(-error)
             cut = next((int(a) for a in order if error[a] > tolerance
-                        and extent[c, a] > self.min_cell * (1 + 1e-9)), None)
+                        and metres[c, a] > self.min_cell * (1 + 1e-9)), None)
             if cut is not None:
                 following += self.halve(int(index[c]), lo[c], hi[c], cut)
                 continue
-            estimate = max(float(error.max()), float(angular[n] / scale[n]))
+            estimate = max(float(error.max()), float(angular[n]))
             if estimate > tolerance:
                 # cannot be refined further (or the angular series is too short there, which
                 # halving does not cure): left to the direct solve
@@ -372,7 +569,7 @@ class _Builder:
 
 def build_table(bem, sensor: RingSensor, settings: FastSettings, *, panel_size: float,
                 bounds: tuple[float, float, float, float] | None = None,
-                progress: bool = False) -> Table:
+                progress: bool = False, bem_settings: dict | None = None) -> Table:
     """Tabulate ``g`` for a scene (see the module docstring).
 
     Parameters
@@ -390,6 +587,9 @@ def build_table(bem, sensor: RingSensor, settings: FastSettings, *, panel_size: 
         widened by ``settings.margin``.
     progress : bool, default False
         Show a progress bar (poses solved).
+    bem_settings : dict, optional
+        Keyword arguments that reproduce ``bem``: needed to solve the isolated cylinders
+        (``settings.discs``); without them the scene is tabulated as a whole.
 
     Returns
     -------
@@ -406,4 +606,15 @@ def build_table(bem, sensor: RingSensor, settings: FastSettings, *, panel_size: 
     if not (math.isfinite(xmin + ymin + xmax + ymax) and xmax > xmin and ymax > ymin):
         raise ParameterError("bounds", bounds, "must be finite with xmax > xmin, ymax > ymin")
     panel_size = check_positive("panel_size", panel_size)
-    return _Builder(bem, sensor, settings, panel_size, progress).run((xmin, ymin, xmax, ymax))
+    bounds = (xmin, ymin, xmax, ymax)
+    discs = indices = baseline = None
+    if settings.discs and bem_settings is not None:
+        indices = disc_obstacles(bem.scene)
+        if indices:
+            discs = build_discs(bem.scene, sensor, bem_settings,
+                                clearance=settings.node_clearance, bounds=bounds,
+                                nodes=settings.disc_nodes, rotations=settings.disc_rotations,
+                                ripple=settings.disc_ripple, tolerance=settings.disc_tolerance)
+            baseline = discs.image
+    builder = _Builder(bem, sensor, settings, panel_size, progress, baseline=baseline)
+    return builder.run(bounds, discs, indices)

@@ -31,6 +31,7 @@ from ... import __version__
 from ...scene.scene import Scene
 from ...sensor import RingSensor
 from .build import FastSettings, Table
+from .discs import DiscTable
 from .tree import CellTree
 
 __all__ = ["CACHE_ENV", "FORMAT", "cache_directory", "cache_path", "load_table", "model_key",
@@ -39,10 +40,12 @@ __all__ = ["CACHE_ENV", "FORMAT", "cache_directory", "cache_path", "load_table",
 #: Environment variable that overrides the cache directory.
 CACHE_ENV = "ELECTROLOCATION_CACHE"
 #: Version of the table format (part of the key).
-FORMAT = 2
+FORMAT = 3
 
 _TREE = ("origin", "root_size", "root_shape", "roots", "axis", "split", "children", "leaf")
-_TABLE = ("leaf_lo", "leaf_hi", "leaf_nodes", "leaf_error", "node_values", "node_positions")
+_TABLE = ("leaf_lo", "leaf_hi", "leaf_nodes", "leaf_error", "node_values", "node_positions",
+          "collar_centre", "collar_inner", "collar_outer")
+_DISCS = ("centre", "kind", "inner", "lo", "hi", "offset", "first", "period", "values")
 
 
 def cache_directory(cache_dir: str | os.PathLike | None = None) -> Path:
@@ -138,6 +141,13 @@ def _arrays(table: Table) -> dict[str, np.ndarray]:
     arrays = {f"tree_{name}": np.asarray(getattr(table.tree, name)) for name in _TREE}
     arrays.update({name: np.asarray(getattr(table, name)) for name in _TABLE})
     arrays["solves"] = np.array(table.solves)
+    for number, tree in enumerate(table.collars):
+        arrays.update({f"collar{number}_{name}": np.asarray(getattr(tree, name))
+                       for name in _TREE})
+    if table.discs is not None:
+        arrays.update({f"discs_{name}": np.asarray(getattr(table.discs, name))
+                       for name in _DISCS})
+        arrays["discs_solves"] = np.array(table.discs.solves)
     return arrays
 
 
@@ -211,8 +221,15 @@ def load_table(path: str | os.PathLike, key: str) -> tuple[Table, dict] | None:
         if header.get("checksum") != _checksum(arrays):
             return None
         tree = CellTree(**{name: arrays[f"tree_{name}"] for name in _TREE})
+        collars = tuple(
+            CellTree(**{name: arrays[f"collar{number}_{name}"] for name in _TREE})
+            for number in range(len(arrays["collar_inner"])))
+        discs = None
+        if "discs_centre" in arrays:
+            discs = DiscTable(**{name: arrays[f"discs_{name}"] for name in _DISCS},
+                              solves=int(arrays["discs_solves"]))
         table = Table(tree=tree, **{name: arrays[name] for name in _TABLE},
-                      solves=int(arrays["solves"]))
+                      solves=int(arrays["solves"]), discs=discs, collars=collars)
         p = table.leaf_nodes.shape[1:]
         if (len(p) != 2 or (table.leaf_nodes.size and (
                 table.leaf_nodes.max() >= len(table.node_values) or table.leaf_nodes.min() < 0))):

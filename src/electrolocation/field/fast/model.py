@@ -167,7 +167,7 @@ class FastSceneModel:
         """
         pose = as_pose(poses)
         flat = pose.reshape(-1)
-        return (self._locate(np.column_stack([flat.x, flat.y])) >= 0).reshape(pose.shape)
+        return (self._locate(np.column_stack([flat.x, flat.y]))[0] >= 0).reshape(pose.shape)
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
         """Amplitude (in-phase) electric image in volts, shape ``(..., m)``.
@@ -197,11 +197,15 @@ class FastSceneModel:
         pose = as_pose(poses)
         flat = pose.reshape(-1)
         xy = np.column_stack([flat.x, flat.y])
-        leaf = self._locate(xy)
+        leaf, uv = self._locate(xy)
         out = np.empty((len(xy), sensor.receptors))
         inside = leaf >= 0
         if np.any(inside):
-            out[inside] = self._interpolate(xy[inside], flat.theta[inside], leaf[inside])
+            out[inside] = self._interpolate(uv[inside], flat.theta[inside], leaf[inside])
+            discs = self._table.discs
+            if discs is not None and discs.count:
+                out[inside] += discs.image(self._sensor, np.column_stack(
+                    [xy[inside], flat.theta[inside]]))
             out[inside] *= sensor.current
         if not np.all(inside):
             outside = np.flatnonzero(~inside)
@@ -257,17 +261,44 @@ class FastSceneModel:
                 "(electrolocation.field.fast.scene_model) or use the direct BemModel",
             )
 
-    def _locate(self, xy: np.ndarray) -> np.ndarray:
-        leaf = self._table.tree.locate(xy)
+    def _locate(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Leaf of each point (−1: unresolved) and its coordinates in the leaf's chart.
+
+        ``(α, r)`` in a collar around a cylinder, else ``(x, y)``.
+        """
+        table = self._table
+        leaf = np.full(len(xy), -1, dtype=np.int64)
+        uv = np.array(xy, dtype=float, copy=True)
+        if table.collars:
+            rel = xy[:, None, :] - table.collar_centre[None, :, :]
+            r = np.hypot(rel[..., 0], rel[..., 1])
+            inside = (r >= table.collar_inner[None, :]) & (r < table.collar_outer[None, :])
+            for c in np.flatnonzero(np.any(inside, axis=0)):
+                chosen = np.flatnonzero(inside[:, c] & (leaf < 0))
+                if not chosen.size:
+                    continue
+                angle = np.minimum(np.arctan2(rel[chosen, c, 1], rel[chosen, c, 0]),
+                                   np.pi * (1.0 - 1e-15))
+                coords = np.column_stack([angle, r[chosen, c]])
+                found = table.collars[c].locate(coords)
+                hit = found >= 0
+                leaf[chosen[hit]] = found[hit]
+                uv[chosen[hit]] = coords[hit]
+        rest = np.flatnonzero(leaf < 0)
+        if rest.size:
+            leaf[rest] = table.tree.locate(xy[rest])
         found = leaf >= 0
         leaf[found] = np.where(self._usable[leaf[found]], leaf[found], -1)
-        return leaf
+        return leaf, uv
 
-    def _interpolate(self, xy: np.ndarray, theta: np.ndarray, leaf: np.ndarray) -> np.ndarray:
-        """Images per ampere of poses inside tabulated leaves, shape ``(P, m)``."""
+    def _interpolate(self, uv: np.ndarray, theta: np.ndarray, leaf: np.ndarray) -> np.ndarray:
+        """Tabulated images per ampere of poses inside leaves, shape ``(P, m)``.
+
+        The rest, without the isolated cylinders, from the chart coordinates ``uv``.
+        """
         table = self._table
         lo, hi = table.leaf_lo[leaf], table.leaf_hi[leaf]
-        u = np.clip(2.0 * (xy - lo) / (hi - lo) - 1.0, -1.0, 1.0)
+        u = np.clip(2.0 * (uv - lo) / (hi - lo) - 1.0, -1.0, 1.0)
         basis_x = lagrange_basis(u[:, 0], self._points, self._weights)
         basis_y = lagrange_basis(u[:, 1], self._points, self._weights)
         values = table.node_values[table.leaf_nodes[leaf]]  # (P, p, p, M)
