@@ -320,13 +320,25 @@ class _Builder:
             upper[:, chart.own] = np.inf
         hopeless = np.any(upper - radius < self.clearance[None, :], axis=1)
         if chart.centre is None and self.collars:
-            corners = np.stack([lo, np.column_stack([lo[:, 0], hi[:, 1]]), hi,
-                                np.column_stack([hi[:, 0], lo[:, 1]])], axis=1)  # (C, 4, 2)
-            for collar in self.collars:
-                distance = np.hypot(corners[..., 0] - collar.centre[0],
-                                    corners[..., 1] - collar.centre[1])
-                hopeless |= np.all(distance <= collar.outer, axis=1)
+            # nothing to tabulate where every point is served by a collar or too close to an
+            # obstacle (the thin lens between a collar and a nearby wall, say)
+            hopeless |= shapely.covered_by(cells, self.blocked())
         return full & ~hopeless, hopeless
+
+    def blocked(self):
+        """The collars' disks and every obstacle's zone closer than its clearance limit."""
+        if getattr(self, "_blocked", None) is None:
+            radius = self.unit.radius
+            zones = [shapely.buffer(g, radius + c, quad_segs=32)
+                     for g, c in zip(self.geometries, self.clearance, strict=True)]
+            # polygons of the disks drawn inside the true circles: never claims a point the
+            # collar does not serve
+            disks = [shapely.Point(*collar.centre).buffer(collar.outer * np.cos(np.pi / 256),
+                                                          quad_segs=64)
+                     for collar in self.collars]
+            self._blocked = shapely.union_all(zones + disks)
+            shapely.prepare(self._blocked)
+        return self._blocked
 
     def separating_axes(self, chart: _Chart, lo: np.ndarray, hi: np.ndarray,
                         metres: np.ndarray) -> np.ndarray:
