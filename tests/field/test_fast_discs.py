@@ -111,7 +111,9 @@ def test_the_rest_is_small_and_smooth_next_to_a_cylinder(discs):
 def test_periodic_weights_interpolate_trigonometric_polynomials(count):
     x = np.linspace(-0.7, 1.9, 37)
     samples = np.arange(count) / count
-    weights = _periodic_weights(x, count)
+    weights = np.empty((len(x), count))
+    for row, value in zip(weights, x, strict=True):
+        _periodic_weights(value, row)
     np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-12)
     top = (count - 1) // 2        # harmonics an odd or even count resolves exactly
     for n in range(top + 1):

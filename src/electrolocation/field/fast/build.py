@@ -271,6 +271,7 @@ class _Builder:
         self.points = chebyshev_points(settings.nodes)
         self.geometries = np.array([o.geometry for o in bem.scene.obstacles], dtype=object)
         self.collars: list[_Chart] = []
+        self._blocked = None
         self.bar = None
         self._reset_tree()
 
@@ -327,7 +328,7 @@ class _Builder:
 
     def blocked(self):
         """The collars' disks and every obstacle's zone closer than its clearance limit."""
-        if getattr(self, "_blocked", None) is None:
+        if self._blocked is None:
             radius = self.unit.radius
             zones = [shapely.buffer(g, radius + c, quad_segs=32)
                      for g, c in zip(self.geometries, self.clearance, strict=True)]

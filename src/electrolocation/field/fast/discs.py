@@ -129,15 +129,19 @@ class DiscTable:
                      chebyshev_points(p), barycentric_weights(p), sensor.receptors, out)
         return out
 
-    @functools.cached_property
+    @property
     def harmonics(self) -> np.ndarray:
         """Per interval, how many harmonics matter (below ``10⁻⁹`` of the largest: dropped)."""
-        return _significant(self.values)[0]
+        return self._significance[0]
 
-    @functools.cached_property
+    @property
     def rippled(self) -> np.ndarray:
         """Per interval, whether the dependence on ``α`` exceeds ``10⁻⁹`` of the largest."""
-        return _significant(self.values)[1]
+        return self._significance[1]
+
+    @functools.cached_property
+    def _significance(self) -> tuple[np.ndarray, np.ndarray]:
+        return _significant(self.values)
 
 
 def _significant(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -204,16 +208,7 @@ def _disc_images(poses, centre, kind, offset, first, period, lo, hi, values, har
                     basis[n] /= total
             alpha = math.atan2(dy, dx)
             if rippled[q] and ripple > 1:
-                x = (alpha / period[k]) % 1.0
-                for j in range(ripple):
-                    delta = math.pi * (x * ripple - j)
-                    h = delta / ripple
-                    if abs(math.sin(h)) < 1e-12:
-                        alpha_w[j] = 1.0
-                    elif ripple % 2 == 0:
-                        alpha_w[j] = math.sin(delta) / (ripple * math.tan(h))
-                    else:
-                        alpha_w[j] = math.sin(delta) / (ripple * math.sin(h))
+                _periodic_weights((alpha / period[k]) % 1.0, alpha_w)
             else:
                 alpha_w[0] = 1.0
                 for j in range(1, ripple):
@@ -244,21 +239,24 @@ def _disc_images(poses, centre, kind, offset, first, period, lo, hi, values, har
                 out[i, j] += value
 
 
-def _periodic_weights(x: np.ndarray, count: int) -> np.ndarray:
-    """Trigonometric interpolation weights, shape ``(len(x), count)``.
+@numba.njit(cache=True)
+def _periodic_weights(x, out):
+    """Trigonometric interpolation weights at ``x`` into ``out`` (``count = len(out)``).
 
     For ``count`` equally spaced samples of a function of period 1 (sample ``j`` at
-    ``x = j/count``).
+    ``x = j/count``): the periodic sinc, ``sin(πΔ)/(count·tan(πΔ/count))`` for an even count
+    and ``sin(πΔ)/(count·sin(πΔ/count))`` for an odd one, ``Δ = x·count − j``; 1 at a sample.
     """
-    if count == 1:
-        return np.ones((len(x), 1))
-    delta = np.pi * (x[:, None] * count - np.arange(count)[None, :])
-    half = delta / count
-    with np.errstate(invalid="ignore", divide="ignore"):
-        denominator = np.tan(half) if count % 2 == 0 else np.sin(half)
-        w = np.sin(delta) / (count * denominator)
-    w[np.abs(np.sin(half)) < 1e-12] = 1.0  # at a sample (the limit is 1 for either parity)
-    return w
+    count = out.shape[0]
+    for j in range(count):
+        delta = math.pi * (x * count - j)
+        h = delta / count
+        if abs(math.sin(h)) < 1e-12:
+            out[j] = 1.0
+        elif count % 2 == 0:
+            out[j] = math.sin(delta) / (count * math.tan(h))
+        else:
+            out[j] = math.sin(delta) / (count * math.sin(h))
 
 
 def disc_obstacles(scene: Scene) -> list[int]:
@@ -285,7 +283,7 @@ def disc_obstacles(scene: Scene) -> list[int]:
     return found
 
 
-def _kind_key(scene: Scene, obstacle, panel_size: float) -> tuple:
+def _kind_key(obstacle, panel_size: float) -> tuple:
     return (round(obstacle.outline.radius, 12), obstacle.material,
             obstacle.perfect_conductor, obstacle.panel_size or panel_size)
 
@@ -335,15 +333,16 @@ def build_discs(scene: Scene, sensor: RingSensor, bem_settings: dict, *, clearan
                         [bounds[2], bounds[1]], [bounds[2], bounds[3]]])
     kinds: dict[tuple, int] = {}
     members: list[list[int]] = []
+    kind_of = []
     for index in indices:
-        key = _kind_key(scene, scene.obstacles[index], panel_size)
+        key = _kind_key(scene.obstacles[index], panel_size)
         if key not in kinds:
             kinds[key] = len(members)
             members.append([])
         members[kinds[key]].append(index)
+        kind_of.append(kinds[key])
     centre = np.array([scene.obstacles[i].outline.center for i in indices]).reshape(-1, 2)
-    kind = np.array([kinds[_kind_key(scene, scene.obstacles[i], panel_size)] for i in indices],
-                    dtype=np.int64)
+    kind = np.array(kind_of, dtype=np.int64)
     lo_all, hi_all, values_all, offsets, first, inner, periods = [], [], [], [], [0], [], []
     solves = 0
     settings = {**bem_settings, "scene_size": max(scene.size, 0.5)}
