@@ -240,6 +240,8 @@ def test_count_and_no_barricades():
     ({"seed": 1.5}, "seed"),
     ({"radius_min": -0.1}, "radius_min"),
     ({"radius_min": 0.12, "radius_max": 0.08}, "radius_max"),
+    ({"radius_step": 0.0}, "radius_step"),
+    ({"radius_step": -0.01}, "radius_step"),
     ({"min_gap": 0.2}, "min_gap"),
     ({"min_gap": 0.3, "max_narrowest_gap": 0.25}, "max_narrowest_gap"),
     ({"density": -1.0}, "density"),
@@ -276,3 +278,16 @@ def test_defaults_follow_the_built_in_scenes():
     assert tank["radius_min"] == tank["radius_max"] == 0.075  # the tank's 15 cm cylinders
     assert tank["half_width"] == 0.47 and tank["finish_x"] == pytest.approx(0.45)
     assert math.isclose(tank["min_gap"], 2 * (0.0375 + 0.0125))
+
+
+def test_radius_step_draws_radii_from_its_grid_and_the_command_keeps_it(tmp_path):
+    drawn = generate_scene("field", seed=5, radius_min=0.06, radius_max=0.14, radius_step=0.02)
+    radii = [o.value("radius") for o in drawn.drawn]
+    steps = [(r - 0.06) / 0.02 for r in radii]
+    assert all(abs(k - round(k)) < 1e-9 and 0 <= round(k) <= 4 for k in steps)
+    assert len(set(radii)) > 1  # still random among the grid's five radii
+    out = tmp_path / "again.toml"
+    assert main([*drawn.command(), "--out", str(out)]) == 0
+    assert out.read_text(encoding="utf-8") == drawn.toml()
+    # without a step, the file is what it was before the option existed: no header line for it
+    assert "radius_step" not in generate_scene("field", seed=5).toml()

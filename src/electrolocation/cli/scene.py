@@ -87,7 +87,8 @@ def _cap(text: str) -> float:
 #: ``generate_scene`` parameters and the options that set them (for error messages).
 _GENERATE_OPTIONS = {
     "kind": "KIND", "seed": "--seed", "scale": "--scale", "materials": "--materials",
-    "radius_min": "--radius-min", "radius_max": "--radius-max", "density": "--density",
+    "radius_min": "--radius-min", "radius_max": "--radius-max",
+    "radius_step": "--radius-step", "density": "--density",
     "count": "--count", "min_gap": "--min-gap", "max_narrowest_gap": "--max-narrowest-gap",
     "length": "--length", "barricades": "--no-barricades", "half_width": "--half-width",
     "sensor_radius": "--sensor-radius", "margin": "--margin", "attempts": "--attempts",
@@ -125,6 +126,9 @@ def _register_generate(actions: argparse._SubParsersAction) -> None:
                                "0.0375 corridor)")
     generate.add_argument("--radius-max", type=float, metavar="R",
                           help="largest cylinder radius, m (1m: 0.14; tank: 0.075)")
+    generate.add_argument("--radius-step", type=float, metavar="S",
+                          help="draw radii on the grid radius-min + k x S, m (default: every "
+                               "0.1 mm); a few radii let the superposed model share tables")
     amount = generate.add_mutually_exclusive_group()
     amount.add_argument("--density", type=_density, metavar="D|LOW:HIGH",
                         help="obstacles per m² of the band (length × 2 half-width), or a band "
@@ -165,7 +169,8 @@ def _generate(args: argparse.Namespace) -> int:
     try:
         generated = generate_scene(
             args.kind, seed=args.seed, scale=args.scale, materials=args.materials,
-            radius_min=args.radius_min, radius_max=args.radius_max, density=args.density,
+            radius_min=args.radius_min, radius_max=args.radius_max,
+            radius_step=args.radius_step, density=args.density,
             count=args.count, min_gap=args.min_gap, max_narrowest_gap=args.max_narrowest_gap,
             length=args.length, barricades=args.barricades, half_width=args.half_width,
             sensor_radius=args.sensor_radius, margin=args.margin, attempts=args.attempts,

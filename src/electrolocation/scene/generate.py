@@ -442,6 +442,8 @@ class GeneratedScene:
         args = ["scene", "generate", self.kind, "--seed", str(self.seed),
                 "--scale", str(p["scale"]), "--materials", str(p["materials"]),
                 "--radius-min", _fmt(p["radius_min"]), "--radius-max", _fmt(p["radius_max"])]
+        if p.get("radius_step") is not None:
+            args += ["--radius-step", _fmt(p["radius_step"])]
         if p["count"] is not None:
             args += ["--count", str(p["count"])]
         elif isinstance(p["density"], tuple):
@@ -558,6 +560,7 @@ class _Plan:
     scale: _Scale
     r_lo: int
     r_hi: int
+    r_step: int  # radii drawn on this grid from r_lo (1: every 0.1 mm)
     min_gap: int
     half_width: int
     band_start: int
@@ -662,7 +665,11 @@ def _place(rng: np.random.Generator, plan: _Plan, others: Sequence[GeneratedObst
         shape = "cylinder"
     else:
         shape = ("cylinder", "block", "wedge")[int(rng.integers(3))]
-    size = int(_uniform_steps(rng, plan.r_lo, plan.r_hi))
+    if plan.r_step == 1:
+        size = int(_uniform_steps(rng, plan.r_lo, plan.r_hi))
+    else:
+        size = plan.r_lo + plan.r_step * int(
+            _uniform_steps(rng, 0, (plan.r_hi - plan.r_lo) // plan.r_step))
     lower = bool(rng.integers(2)) if shape != "cylinder" else False
     side = ("lower" if lower else "upper") if shape != "cylinder" else None
     # an object and its own wall are one body: the gap rule does not apply between them
@@ -738,6 +745,7 @@ def _named(drawn: list[GeneratedObstacle]) -> list[GeneratedObstacle]:
 def generate_scene(
     kind: str = "field", *, seed: int, scale: str = "1m", materials: str = "conductive",
     radius_min: float | None = None, radius_max: float | None = None,
+    radius_step: float | None = None,
     density: float | tuple[float, float] | None = None, count: int | None = None,
     min_gap: float | None = None, max_narrowest_gap: float | None = None,
     length: float | None = None, barricades: bool = True, half_width: float | None = None,
@@ -769,6 +777,11 @@ def generate_scene(
         Range of the cylinders' radii, m (corridors: also the size of blocks and wedges);
         drawn uniformly. Default 0.06-0.14 m at 1 m scale; 0.075 m (fields) and
         0.0375-0.075 m (corridors) in the tank.
+    radius_step : float, optional
+        Draw the radii from the grid ``radius_min + k · radius_step`` (``k`` uniform over the
+        grid points up to ``radius_max``) instead of every 0.1 mm, m. A few distinct radii let
+        models that tabulate each cylinder kind once (``scene_model = "superposed"``) share
+        tables across many fields. Default: every 0.1 mm.
     density : float or (float, float), optional
         Obstacles per m² of the band (its length times ``2 half_width``): one value (the
         nearest whole count), or a band ``(low, high)`` from whose whole counts one is drawn
@@ -813,7 +826,8 @@ def generate_scene(
     """
     plan, parameters = _resolve(
         kind, seed=seed, scale=scale, materials=materials, radius_min=radius_min,
-        radius_max=radius_max, density=density, count=count, min_gap=min_gap,
+        radius_max=radius_max, radius_step=radius_step, density=density, count=count,
+        min_gap=min_gap,
         max_narrowest_gap=max_narrowest_gap, length=length, barricades=barricades,
         half_width=half_width, sensor_radius=sensor_radius, margin=margin, attempts=attempts)
     rng = np.random.default_rng(np.random.SeedSequence(parameters["seed"]))
@@ -893,7 +907,8 @@ def _radii(kind: str, s: _Scale, radius_min: float | None, radius_max: float | N
 
 
 def _resolve(kind: str, *, seed: int, scale: str, materials: str, radius_min: float | None,
-             radius_max: float | None, density: object, count: int | None,
+             radius_max: float | None, radius_step: float | None, density: object,
+             count: int | None,
              min_gap: float | None, max_narrowest_gap: float | None, length: float | None,
              barricades: bool, half_width: float | None, sensor_radius: float | None,
              margin: float | None, attempts: int) -> tuple[_Plan, Mapping[str, object]]:
@@ -920,6 +935,7 @@ def _resolve(kind: str, *, seed: int, scale: str, materials: str, radius_min: fl
                              " so that every gap is passable")
     cap = _cap(max_narrowest_gap, s.narrowest, gap)
     r_lo, r_hi = _radii(kind, s, radius_min, radius_max)
+    r_step = 1 if radius_step is None else _length("radius_step", radius_step, radius_step)
     w = _length("half_width", half_width, s.half_width[kind])
     band = _length("length", length, s.length)
     band_start = _steps(s.band_start)
@@ -954,13 +970,14 @@ def _resolve(kind: str, *, seed: int, scale: str, materials: str, radius_min: fl
     else:
         density = _density(s.density[kind] if density is None else density)
     lower_role, upper_role = s.wall_roles[kind]
-    plan = _Plan(kind=kind, scale=s, r_lo=r_lo, r_hi=r_hi, min_gap=gap, half_width=w,
+    plan = _Plan(kind=kind, scale=s, r_lo=r_lo, r_hi=r_hi, r_step=r_step, min_gap=gap, half_width=w,
                  band_start=band_start, finish=band_start + band, walls=barricades,
                  thickness=thickness, lower_role=lower_role, upper_role=upper_role,
                  free_role="middle" if kind == "corridor" else None)
+    step = {} if radius_step is None else {"radius_step": _metres(r_step)}  # only when given
     parameters = MappingProxyType({
         "kind": kind, "seed": seed, "scale": scale, "materials": materials,
-        "radius_min": _metres(r_lo), "radius_max": _metres(r_hi), "density": density,
+        "radius_min": _metres(r_lo), "radius_max": _metres(r_hi), **step, "density": density,
         "count": count, "min_gap": _metres(gap), "max_narrowest_gap": cap,
         "length": _metres(band), "barricades": barricades, "half_width": _metres(w),
         "sensor_radius": _metres(vehicle), "margin": _metres(keep), "attempts": attempts,
