@@ -174,6 +174,13 @@ def build_model(environment: Environment, sensor: RingSensor | None = None, *,
         return scene_model(scene, sensor, dimension=env.dimension, panel_size=env.panel_size,
                            depth=env.depth, bounds=env.region, missing="direct",
                            progress=progress)
+    if env.scene_model == "superposed":
+        from .field.fast.superposed import SceneLibrary, SuperposedSceneModel
+
+        library = SceneLibrary(sensor or RingSensor(), {
+            "dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth},
+            scene_size=scene.size, reach=2.0 * scene.size)
+        return SuperposedSceneModel.from_scene(scene, library)
     return BemModel(scene, dimension=env.dimension, panel_size=env.panel_size, depth=env.depth)
 
 

@@ -101,9 +101,11 @@ class SceneEnvironment(_Section):
     panel_size: float = Field(0.01, gt=0, description="m, largest boundary panel")
     dimension: Literal["2.5d", "2d"] = "2.5d"
     depth: float | None = Field(None, gt=0, description="m, finite water depth")
-    scene_model: Literal["fast", "direct"] = Field(
+    scene_model: Literal["fast", "direct", "superposed"] = Field(
         "fast", description="fast: the BEM tabulated once and cached "
-        "(electrolocation.field.fast); direct: a BEM solve per image")
+        "(electrolocation.field.fast); direct: a BEM solve per image; superposed: straight "
+        "barricades plus each cylinder alone, tabulated in seconds, without their "
+        "interactions (random fields; docs/solver.md)")
     region: tuple[float, float, float, float] | None = Field(
         None, description="m, [xmin, ymin, xmax, ymax] the fast model tabulates (the water "
         "the vehicle can reach); default the scene's bounds widened by 0.15 m. Poses outside "

@@ -395,11 +395,7 @@ def _tabulate(model, unit: RingSensor, offset: float, s_min: float, s_max: float
     from .build import fourier_coefficients
 
     m = unit.receptors
-    count = m * rotations
-    headings = 2.0 * np.pi * np.arange(rotations) / count
-    points = chebyshev_points(nodes)
-    vandermonde = np.cos(np.arange(nodes)[None, :] * np.arccos(np.clip(points, -1, 1))[:, None])
-    inverse = np.linalg.inv(vandermonde)
+    count, headings, points, inverse = sampling_plan(m, rotations, nodes)
     pending = list(zip(np.linspace(s_min, s_max, 9)[:-1], np.linspace(s_min, s_max, 9)[1:],
                        strict=True))
     done: list[tuple[float, float, np.ndarray]] = []
@@ -434,16 +430,83 @@ def _tabulate(model, unit: RingSensor, offset: float, s_min: float, s_max: float
             floor = 1e-6 * float(np.ptp(samples, axis=2).max())
         chebyshev = np.einsum("ni,cijh->cnjh", inverse, coefficients)
         tail = (np.abs(chebyshev[:, -1]) + np.abs(chebyshev[:, -2])).sum(axis=-1).max(axis=-1)
-        following = []
-        for i, (lo, hi) in enumerate(pending):
-            if tail[i] > tolerance * max(scale[i], floor) and hi - lo > 1e-3:
-                middle = 0.5 * (lo + hi)
-                following += [(lo, middle), (middle, hi)]
-            else:
-                done.append((lo, hi, coefficients[i]))
-        pending = following
-    done.sort(key=lambda item: item[0])
-    lo = np.array([d[0] for d in done])
-    hi = np.array([d[1] for d in done])
-    values = np.array([d[2] for d in done])
+        pending = split_intervals(pending, tail > tolerance * np.maximum(scale, floor),
+                                  coefficients, done, narrowest=1e-3)
+    lo, hi, values = finished_intervals(done)
     return lo, hi, values, solves
+
+
+def sampling_plan(receptors: int, rotations: int, nodes: int) -> tuple:
+    """What an adaptive table samples: headings, Chebyshev nodes and their inverse transform.
+
+    Parameters
+    ----------
+    receptors : int
+        Receptor count ``m``.
+    rotations : int
+        Headings solved per node; ``m · rotations`` samples of the heading (rotation identity).
+    nodes : int
+        Chebyshev nodes per interval.
+
+    Returns
+    -------
+    tuple
+        ``(M, headings (rotations,), points (nodes,), inverse (nodes, nodes))``: the sample
+        count, the headings solved (rad), the nodes on ``[−1, 1]``, and the matrix from values
+        at the nodes to Chebyshev coefficients.
+    """
+    count = receptors * rotations
+    headings = 2.0 * np.pi * np.arange(rotations) / count
+    points = chebyshev_points(nodes)
+    vandermonde = np.cos(np.arange(nodes)[None, :] * np.arccos(np.clip(points, -1, 1))[:, None])
+    return count, headings, points, np.linalg.inv(vandermonde)
+
+
+def split_intervals(pending: list, coarse: np.ndarray, coefficients: np.ndarray, done: list, *,
+                    narrowest: float) -> list:
+    """One round of interval refinement: halve the coarse intervals, keep the others.
+
+    Parameters
+    ----------
+    pending : list of (float, float)
+        The intervals of this round.
+    coarse : numpy.ndarray of bool, shape ``(len(pending),)``
+        Whose trailing coefficients are above the target.
+    coefficients : numpy.ndarray
+        Values at the nodes, one row per pending interval (what a finished interval keeps).
+    done : list
+        Finished ``(lo, hi, values)`` are appended to it.
+    narrowest : float
+        Intervals this narrow are finished whatever their tail.
+
+    Returns
+    -------
+    list of (float, float)
+        The next round's intervals.
+    """
+    following = []
+    for i, (lo, hi) in enumerate(pending):
+        if coarse[i] and hi - lo > narrowest:
+            middle = 0.5 * (lo + hi)
+            following += [(lo, middle), (middle, hi)]
+        else:
+            done.append((lo, hi, coefficients[i]))
+    return following
+
+
+def finished_intervals(done: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finished ``(lo, hi, values)`` sorted by ``lo``, as three arrays.
+
+    Parameters
+    ----------
+    done : list
+        What :func:`split_intervals` appended.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``lo``, ``hi`` (shape ``(Q,)``) and the values (``(Q, …)``).
+    """
+    done = sorted(done, key=lambda item: item[0])
+    return (np.array([d[0] for d in done]), np.array([d[1] for d in done]),
+            np.array([d[2] for d in done]))
