@@ -48,7 +48,8 @@ from ...scene.scene import Scene
 from ...sensor import RingSensor
 from .chebyshev import barycentric_weights, chebyshev_points
 
-__all__ = ["DiscTable", "build_discs", "disc_obstacles"]
+__all__ = ["DiscKind", "DiscTable", "assemble_discs", "build_discs", "disc_obstacles",
+           "tabulate_kind"]
 
 
 @dataclass(frozen=True)
@@ -323,8 +324,6 @@ def build_discs(scene: Scene, sensor: RingSensor, bem_settings: dict, *, clearan
     -------
     DiscTable
     """
-    from ..bem import BemModel
-
     indices = disc_obstacles(scene)
     unit = RingSensor(receptors=sensor.receptors, radius=sensor.radius, current=1.0)
     m = unit.receptors
@@ -343,48 +342,139 @@ def build_discs(scene: Scene, sensor: RingSensor, bem_settings: dict, *, clearan
         kind_of.append(kinds[key])
     centre = np.array([scene.obstacles[i].outline.center for i in indices]).reshape(-1, 2)
     kind = np.array(kind_of, dtype=np.int64)
-    lo_all, hi_all, values_all, offsets, first, inner, periods = [], [], [], [], [0], [], []
-    solves = 0
     settings = {**bem_settings, "scene_size": max(scene.size, 0.5)}
-    for group in members:
+    made = []
+    for number, group in enumerate(members):
         obstacle = scene.obstacles[group[0]]
-        radius = obstacle.outline.radius
-        own_panel = obstacle.panel_size or panel_size
-        cx, cy = obstacle.outline.center
-        alone = dataclasses.replace(
-            obstacle, geometry=shapely.affinity.translate(obstacle.geometry, -cx, -cy),
-            outline=Circle((0.0, 0.0), radius))
-        model = BemModel(Scene((alone,), water=scene.water, frequency=scene.frequency,
-                               name=f"{scene.name}: {obstacle.name or 'circle'} alone"),
-                         **settings)
-        offset = radius + unit.radius
         r_max = max(float(np.max(np.hypot(*(corners - c).T)))
-                    for c in centre[kind == len(offsets)]) + unit.radius
-        s_min = math.log(clearance * own_panel)
-        s_max = math.log(max(r_max - offset, 2.0 * clearance * own_panel))
-        period = 2.0 * np.pi / model.panels.count
-        lo, hi, values, count = _tabulate(model, unit, offset, s_min, s_max, nodes, rotations,
-                                          tolerance, bar, period, ripple,
-                                          reach=3.0 * period * radius)
-        periods.append(period)
-        solves += count
-        lo_all.append(lo)
-        hi_all.append(hi)
-        values_all.append(values)
-        offsets.append(offset)
-        first.append(first[-1] + len(lo))
-        inner.append(offset + clearance * own_panel)
-    samples = m * rotations
+                    for c in centre[kind == number]) + unit.radius
+        made.append(tabulate_kind(
+            obstacle, scene.water, scene.frequency, settings, unit, clearance=clearance,
+            reach=r_max, panel_size=panel_size, nodes=nodes, rotations=rotations,
+            ripple=ripple, tolerance=tolerance, bar=bar,
+            name=f"{scene.name}: {obstacle.name or 'circle'} alone"))
+    return assemble_discs(centre, kind, made, nodes=nodes, ripple=ripple,
+                          samples=m * rotations)
+
+
+@dataclass(frozen=True)
+class DiscKind:
+    """The table of one cylinder kind (radius, material, panel size), alone at the origin.
+
+    Parameters
+    ----------
+    lo, hi : numpy.ndarray, shape ``(Q,)``
+        Its intervals of ``s = ln(r − a − R)``.
+    values : numpy.ndarray, shape ``(Q, p, A, M)``
+        Fourier coefficients at the nodes (see :class:`DiscTable`), V/A.
+    offset : float
+        ``a + R``, m.
+    period : float
+        ``2π / n`` of its panelled circle, rad.
+    inner : float
+        Smallest tabulated centre distance, m.
+    model : BemModel
+        The isolated cylinder's direct model (for poses closer than ``inner``).
+    solves : int
+        Direct poses solved.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    values: np.ndarray
+    offset: float
+    period: float
+    inner: float
+    model: object
+    solves: int
+
+
+def tabulate_kind(obstacle, water, frequency: float, settings: dict, unit: RingSensor, *,
+                  clearance: float, reach: float, panel_size: float, nodes: int = 10,
+                  rotations: int = 8, ripple: int = 8, tolerance: float = 1e-4, bar=None,
+                  name: str | None = None) -> DiscKind:
+    """Solve one circle alone (moved to the origin) and tabulate its images.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+        A circle.
+    water : Material
+        The water.
+    frequency : float
+        Hz.
+    settings : dict
+        Keyword arguments of the direct :class:`~electrolocation.field.bem.BemModel`, with
+        the whole scene's ``scene_size``.
+    unit : RingSensor
+        The ring, with a current of 1 A.
+    clearance : float
+        Smallest tabulated gap, in panel lengths.
+    reach : float
+        Largest centre distance tabulated, m.
+    panel_size : float
+        The scene's panel size, m (the circle's own, if it has one, wins).
+    nodes, rotations, ripple, tolerance, bar
+        As :func:`build_discs`.
+    name : str, optional
+        Name of the one-circle scene.
+
+    Returns
+    -------
+    DiscKind
+    """
+    from ..bem import BemModel
+
+    radius = obstacle.outline.radius
+    own_panel = obstacle.panel_size or panel_size
+    cx, cy = obstacle.outline.center
+    alone = dataclasses.replace(
+        obstacle, geometry=shapely.affinity.translate(obstacle.geometry, -cx, -cy),
+        outline=Circle((0.0, 0.0), radius))
+    model = BemModel(Scene((alone,), water=water, frequency=frequency,
+                           name=name or f"circle r={radius:g} m alone"), **settings)
+    offset = radius + unit.radius
+    gap = clearance * own_panel
+    s_min = math.log(gap)
+    s_max = math.log(max(reach - offset, 2.0 * gap))
+    period = 2.0 * np.pi / model.panels.count
+    lo, hi, values, count = _tabulate(model, unit, offset, s_min, s_max, nodes, rotations,
+                                      tolerance, bar, period, ripple,
+                                      reach=3.0 * period * radius)
+    return DiscKind(lo=lo, hi=hi, values=values, offset=offset, period=period,
+                    inner=offset + gap, model=model, solves=count)
+
+
+def assemble_discs(centre: np.ndarray, kind: np.ndarray, kinds: list[DiscKind], *, nodes: int,
+                   ripple: int, samples: int) -> DiscTable:
+    """The :class:`DiscTable` of cylinders at ``centre`` of the given kinds.
+
+    Parameters
+    ----------
+    centre : numpy.ndarray, shape ``(D, 2)``
+        Axes, m.
+    kind : numpy.ndarray of int, shape ``(D,)``
+        Each cylinder's row of ``kinds``.
+    kinds : list of DiscKind
+        The kinds' tables.
+    nodes, ripple, samples : int
+        Table shape (for an empty table).
+
+    Returns
+    -------
+    DiscTable
+    """
+    first = np.concatenate([[0], np.cumsum([len(k.lo) for k in kinds])]).astype(np.int64)
     return DiscTable(
         centre=centre, kind=kind,
-        inner=np.array([inner[k] for k in kind]) if len(kind) else np.zeros(0),
-        lo=np.concatenate(lo_all) if lo_all else np.zeros(0),
-        hi=np.concatenate(hi_all) if hi_all else np.zeros(0),
-        offset=np.array(offsets), first=np.array(first, dtype=np.int64),
-        period=np.array(periods),
-        values=(np.concatenate(values_all) if values_all
+        inner=np.array([kinds[k].inner for k in kind]) if len(kind) else np.zeros(0),
+        lo=np.concatenate([k.lo for k in kinds]) if kinds else np.zeros(0),
+        hi=np.concatenate([k.hi for k in kinds]) if kinds else np.zeros(0),
+        offset=np.array([k.offset for k in kinds]), first=first,
+        period=np.array([k.period for k in kinds]),
+        values=(np.concatenate([k.values for k in kinds]) if kinds
                 else np.zeros((0, nodes, ripple, samples))),
-        solves=solves,
+        solves=sum(k.solves for k in kinds),
     )
 
 

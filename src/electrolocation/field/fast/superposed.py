@@ -44,9 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-import shapely.affinity
 
-from ..._validation import check_nonnegative, check_positive
+from ..._validation import check_positive
 from ...errors import AccuracyWarning, ParameterError
 from ...geometry import Pose, as_pose
 from ...scene.obstacle import Circle, Obstacle
@@ -54,13 +53,15 @@ from ...scene.scene import Scene
 from ...sensor import RingSensor
 from .chebyshev import barycentric_weights, chebyshev_points, lagrange_basis
 from .discs import (
+    DiscKind,
     DiscTable,
     _kind_key,
-    _tabulate,
+    assemble_discs,
     disc_obstacles,
     finished_intervals,
     sampling_plan,
     split_intervals,
+    tabulate_kind,
 )
 from .model import FastSceneModel, _SignedDistance
 
@@ -186,18 +187,6 @@ def frame_extent(frame: Scene) -> tuple[float, float, float, float]:
     return float(x0), float(x1), float(low), float(high)
 
 
-@dataclass(frozen=True)
-class _Kind:
-    lo: np.ndarray
-    hi: np.ndarray
-    values: np.ndarray
-    offset: float
-    period: float
-    inner: float
-    model: object  # the isolated cylinder's direct BemModel (poses closer than ``inner``)
-    solves: int
-
-
 class SceneLibrary:
     """Tables shared across scenes: straight frames, and cylinders by kind, built on first use.
 
@@ -218,7 +207,7 @@ class SceneLibrary:
         Largest distance from a cylinder's axis tabulated, m (farther: its image is dropped,
         and must be negligible there).
     clearance : float, default 1.0
-        Smallest tabulated gap to an obstacle, in panel lengths (closer: direct solve).
+        Smallest tabulated gap to an obstacle, in panel lengths (> 0; closer: direct solve).
     nodes : int, default 10
         Chebyshev nodes per interval.
     rotations : int, default 8
@@ -237,9 +226,9 @@ class SceneLibrary:
         self.bem_settings = {**bem_settings, "electrodes": "ring",
                              "scene_size": check_positive("scene_size", scene_size)}
         self.reach = check_positive("reach", reach)
-        self.clearance = check_nonnegative("clearance", clearance)
+        self.clearance = check_positive("clearance", clearance)
         self.nodes, self.rotations, self.tolerance = int(nodes), int(rotations), float(tolerance)
-        self._kinds: dict[tuple, _Kind] = {}
+        self._kinds: dict[tuple, DiscKind] = {}
         self._frames: dict[tuple, tuple[StripTable, object]] = {}
 
     @property
@@ -255,7 +244,7 @@ class SceneLibrary:
 
     # -- cylinders -------------------------------------------------------------------------
 
-    def kind(self, obstacle: Obstacle, water, frequency: float) -> _Kind:
+    def kind(self, obstacle: Obstacle, water, frequency: float) -> DiscKind:
         """The table of one cylinder kind (radius, material, panel size), built on first use.
 
         Parameters
@@ -269,35 +258,18 @@ class SceneLibrary:
 
         Returns
         -------
-        _Kind
+        DiscKind
         """
-        from ..bem import BemModel
-
         panel = float(self.bem_settings["panel_size"])
         key = (*_kind_key(obstacle, panel), water, float(frequency))
-        if key in self._kinds:
-            return self._kinds[key]
-        radius = obstacle.outline.radius
-        cx, cy = obstacle.outline.center
-        alone = dataclasses.replace(
-            obstacle, geometry=shapely.affinity.translate(obstacle.geometry, -cx, -cy),
-            outline=Circle((0.0, 0.0), radius))
-        model = BemModel(Scene((alone,), water=water, frequency=frequency,
-                               name=f"circle r={radius:g} m alone"), **self.bem_settings)
-        own_panel = obstacle.panel_size or panel
-        offset = radius + self.sensor.radius
-        s_min = math.log(self.clearance * own_panel) if self.clearance > 0 else math.log(1e-4)
-        s_max = math.log(max(self.reach - offset, 2.0 * math.exp(s_min)))
-        period = 2.0 * np.pi / model.panels.count
-        lo, hi, values, count = _tabulate(model, self.sensor, offset, s_min, s_max, self.nodes,
-                                          self.rotations, self.tolerance, None, period, 8,
-                                          reach=3.0 * period * radius)
-        made = _Kind(lo=lo, hi=hi, values=values, offset=offset, period=period,
-                     inner=offset + math.exp(s_min), model=model, solves=count)
-        self._kinds[key] = made
-        return made
+        if key not in self._kinds:
+            self._kinds[key] = tabulate_kind(
+                obstacle, water, frequency, self.bem_settings, self.sensor,
+                clearance=self.clearance, reach=self.reach, panel_size=panel,
+                nodes=self.nodes, rotations=self.rotations, tolerance=self.tolerance)
+        return self._kinds[key]
 
-    def discs(self, scene: Scene, indices: list[int]) -> tuple[DiscTable, list[_Kind]]:
+    def discs(self, scene: Scene, indices: list[int]) -> tuple[DiscTable, list[DiscKind]]:
         """The :class:`~.discs.DiscTable` of a scene's circles, from the shared kinds.
 
         Parameters
@@ -312,30 +284,17 @@ class SceneLibrary:
         tuple
             ``(DiscTable, kinds)``: the table and the kinds its rows refer to.
         """
-        kinds: list[_Kind] = []
+        kinds: list[DiscKind] = []
         kind_of: list[int] = []
-        seen: dict[int, int] = {}
         for index in indices:
             made = self.kind(scene.obstacles[index], scene.water, scene.frequency)
-            if id(made) not in seen:
-                seen[id(made)] = len(kinds)
+            if not any(made is k for k in kinds):
                 kinds.append(made)
-            kind_of.append(seen[id(made)])
-        first = np.concatenate([[0], np.cumsum([len(k.lo) for k in kinds])]).astype(np.int64)
+            kind_of.append(next(i for i, k in enumerate(kinds) if k is made))
         centre = np.array([scene.obstacles[i].outline.center for i in indices]).reshape(-1, 2)
-        kind = np.array(kind_of, dtype=np.int64)
-        samples = self.sensor.receptors * self.rotations
-        table = DiscTable(
-            centre=centre, kind=kind,
-            inner=np.array([kinds[k].inner for k in kind_of]),
-            lo=np.concatenate([k.lo for k in kinds]) if kinds else np.zeros(0),
-            hi=np.concatenate([k.hi for k in kinds]) if kinds else np.zeros(0),
-            offset=np.array([k.offset for k in kinds]), first=first,
-            period=np.array([k.period for k in kinds]),
-            values=(np.concatenate([k.values for k in kinds]) if kinds
-                    else np.zeros((0, self.nodes, 8, samples))),
-            solves=sum(k.solves for k in kinds),
-        )
+        table = assemble_discs(centre, np.array(kind_of, dtype=np.int64), kinds,
+                               nodes=self.nodes, ripple=8,
+                               samples=self.sensor.receptors * self.rotations)
         return table, kinds
 
     # -- the frame -------------------------------------------------------------------------
