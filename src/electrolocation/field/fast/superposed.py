@@ -1,4 +1,4 @@
-"""Random fields at once: a straight frame and isolated cylinders, superposed.
+"""Random fields at once: a frame and isolated cylinders, superposed.
 
 Why
 ---
@@ -27,11 +27,20 @@ harmonic, the ring's common-mode potential) carries most of it, because the floa
 of a conductor depends on every other body. A navigator that uses the image's mean-free part
 (``electrolocation.estimation.clutter``) is insensitive to it.
 
-Along the frame the image is independent of ``x`` to within 0.6 µV over the 1 m course (the
-barricades extend 0.4 m past the start and finish lines; measured against the direct BEM of
-the frame alone), so the frame is a table in ``y`` only, at the middle of its length. Poses
-the tables do not resolve — within one panel of a cylinder or of a barricade — are solved
-directly (the isolated cylinder's own small BEM model, or the frame's), never extrapolated.
+Along a straight frame the image is independent of ``x`` to within 0.6 µV over the 1 m course
+(the barricades extend 0.4 m past the start and finish lines; measured against the direct BEM
+of the frame alone), so a straight frame is a table in ``y`` only, at the middle of its length
+(:class:`StripTable`). Any other frame — the tank scale's glass tank around two short barricade
+plates, whose ends and walls are within a sensor's reach of the course — is tabulated alone
+over the course's water (:func:`frame_region`) by the two-dimensional fast model of
+:mod:`electrolocation.field.fast` (:class:`PlaneTable`; minutes to build, once per frame
+geometry and materials, and kept in that model's on-disk cache). Poses the tables do not
+resolve — within one panel of a cylinder or of a frame body — are solved directly (the
+isolated cylinder's own small BEM model, or the frame's), never extrapolated.
+
+A cylinder farther from the sensor than its table reaches (the library's ``reach``) is left
+out, its image being below :attr:`SuperposedSceneModel.far_bound` there (the tabulated image
+at the reach, from which it only decays: see that attribute).
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -51,6 +61,7 @@ from ...geometry import Pose, as_pose
 from ...scene.obstacle import Circle, Obstacle
 from ...scene.scene import Scene
 from ...sensor import RingSensor
+from .build import FastSettings
 from .chebyshev import barycentric_weights, chebyshev_points, lagrange_basis
 from .discs import (
     DiscKind,
@@ -65,7 +76,8 @@ from .discs import (
 )
 from .model import FastSceneModel, _SignedDistance
 
-__all__ = ["SceneLibrary", "StripTable", "SuperposedSceneModel", "frame_extent"]
+__all__ = ["PlaneTable", "SceneLibrary", "StripTable", "SuperposedSceneModel", "frame_extent",
+           "frame_region"]
 
 
 @dataclass(frozen=True)
@@ -88,13 +100,16 @@ class StripTable:
     values: np.ndarray
     solves: int
 
-    def covers(self, y: np.ndarray) -> np.ndarray:
+    def covers(self, y: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
         """Whether each ``y`` lies in the tabulated range.
 
         Parameters
         ----------
         y : numpy.ndarray, shape ``(P,)``
             Lateral positions of the sensor centre, m.
+        x : numpy.ndarray, shape ``(P,)``, optional
+            Positions along the frame, m: ignored (the strip does not depend on ``x``); taken
+            so that a strip and a :class:`PlaneTable` are called alike.
 
         Returns
         -------
@@ -102,7 +117,8 @@ class StripTable:
         """
         return (y >= self.lo[0]) & (y <= self.hi[-1])
 
-    def image(self, receptors: int, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    def image(self, receptors: int, y: np.ndarray, theta: np.ndarray,
+              x: np.ndarray | None = None) -> np.ndarray:
         """Images per ampere of poses at ``y`` with headings ``theta``.
 
         Parameters
@@ -113,6 +129,8 @@ class StripTable:
             Lateral positions, m, inside the tabulated range (see :meth:`covers`).
         theta : numpy.ndarray, shape ``(P,)``
             Headings, rad.
+        x : numpy.ndarray, shape ``(P,)``, optional
+            Ignored (as in :meth:`covers`).
 
         Returns
         -------
@@ -125,6 +143,103 @@ class StripTable:
         basis = lagrange_basis(u, chebyshev_points(p), barycentric_weights(p))  # (P, p)
         coefficients = np.einsum("pc,pch->ph", basis, self.values[q])
         return _synthesise(coefficients, theta, receptors)
+
+
+@dataclass(frozen=True)
+class PlaneTable:
+    """Image of any frame as a function of ``(x, y)`` and the heading (per ampere).
+
+    The frame alone tabulated by the two-dimensional fast model
+    (:class:`~electrolocation.field.fast.FastSceneModel`) over a region of water; called like a
+    :class:`StripTable`, but ``x`` is needed.
+
+    Parameters
+    ----------
+    model : FastSceneModel
+        The frame's fast model (its fallback, the frame's direct BEM, serves what the table
+        does not resolve).
+    region : tuple of float
+        ``(xmin, ymin, xmax, ymax)`` tabulated, m.
+    """
+
+    model: FastSceneModel
+    region: tuple[float, float, float, float]
+
+    @property
+    def solves(self) -> int:
+        """Direct poses solved to build the table in this process (0: loaded from the cache)."""
+        return int(self.model.table.solves) if math.isfinite(self.model.build_seconds) else 0
+
+    def covers(self, y: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+        """Whether the table resolves each position (else: the frame's direct model).
+
+        Parameters
+        ----------
+        y : numpy.ndarray, shape ``(P,)``
+            Lateral positions of the sensor centre, m.
+        x : numpy.ndarray, shape ``(P,)``
+            Positions along the course, m (required).
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape ``(P,)``
+
+        Raises
+        ------
+        ParameterError
+            Naming ``x`` when it is missing.
+        """
+        y = np.asarray(y, dtype=float).reshape(-1)
+        x = self._x(x, y)
+        return self.model.resolved(np.column_stack([x, y, np.zeros_like(y)]))
+
+    def image(self, receptors: int, y: np.ndarray, theta: np.ndarray,
+              x: np.ndarray | None = None) -> np.ndarray:
+        """Images per ampere of poses at ``(x, y)`` with headings ``theta``.
+
+        Parameters
+        ----------
+        receptors : int
+            Receptor count ``m`` of the ring (that of the table).
+        y : numpy.ndarray, shape ``(P,)``
+            Lateral positions, m, resolved by the table (see :meth:`covers`; others are solved
+            directly, slowly).
+        theta : numpy.ndarray, shape ``(P,)``
+            Headings, rad.
+        x : numpy.ndarray, shape ``(P,)``
+            Positions along the course, m (required).
+
+        Returns
+        -------
+        numpy.ndarray, shape ``(P, m)``
+            V/A.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``x`` when it is missing, or ``receptors`` for another receptor count.
+        """
+        y = np.asarray(y, dtype=float).reshape(-1)
+        x = self._x(x, y)
+        unit = self.model.sensor
+        if int(receptors) != unit.receptors:
+            raise ParameterError("receptors", receptors,
+                                 f"the frame's table is of {unit.receptors} receptors")
+        unit = RingSensor(receptors=unit.receptors, radius=unit.radius, current=1.0)
+        theta = np.asarray(theta, dtype=float).reshape(-1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", AccuracyWarning)
+            return self.model.image(unit, np.column_stack([x, y, theta]))
+
+    @staticmethod
+    def _x(x, y: np.ndarray) -> np.ndarray:
+        if x is None:
+            raise ParameterError("x", x, "a frame tabulated in the plane needs the positions "
+                                 "along the course as well as y")
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.shape != y.shape:
+            raise ParameterError("x", x.shape, f"must have the shape of y, {y.shape}")
+        return x
 
 
 def _synthesise(coefficients: np.ndarray, theta: np.ndarray, receptors: int) -> np.ndarray:
@@ -187,8 +302,64 @@ def frame_extent(frame: Scene) -> tuple[float, float, float, float]:
     return float(x0), float(x1), float(low), float(high)
 
 
+def frame_region(frame: Scene) -> tuple[float, float, float, float]:
+    """The course's water in a frame: ``(xmin, ymin, xmax, ymax)``, m.
+
+    In ``y``: between the innermost bodies below and above the line ``y = 0`` (the barricades),
+    or an enclosure's water where a side has none. In ``x``: the water of the frame's enclosure
+    (a tank), else the barricades' ``x`` range. What :class:`PlaneTable` tabulates.
+
+    Parameters
+    ----------
+    frame : Scene
+        The frame alone: bodies each wholly below or above ``y = 0``, and at most enclosures
+        (obstacles with holes: a tank's walls) around them.
+
+    Returns
+    -------
+    tuple of float
+        m.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``scene`` when a body that is not an enclosure crosses ``y = 0``, or when a
+        side has neither a barricade nor an enclosure's wall.
+    """
+    low, high = -math.inf, math.inf
+    x_lo, x_hi = math.inf, -math.inf
+    inner = None
+    for obstacle in frame.obstacles:
+        geometry = obstacle.geometry
+        if obstacle.is_enclosure:
+            holes = [shapely.Polygon(ring) for ring in geometry.interiors]
+            hole = max(holes, key=lambda h: h.area)
+            inner = hole.bounds if inner is None else (
+                max(inner[0], hole.bounds[0]), max(inner[1], hole.bounds[1]),
+                min(inner[2], hole.bounds[2]), min(inner[3], hole.bounds[3]))
+            continue
+        minx, miny, maxx, maxy = geometry.bounds
+        if maxy <= 0.0:
+            low = max(low, maxy)
+        elif miny >= 0.0:
+            high = min(high, miny)
+        else:
+            raise ParameterError("scene", frame.name, f"a frame body ({obstacle.name!r}) "
+                                 "crosses y = 0: the superposed model needs the course "
+                                 "between the frame's bodies")
+        x_lo, x_hi = min(x_lo, minx), max(x_hi, maxx)
+    if inner is not None:
+        low, high = max(low, inner[1]), min(high, inner[3])
+        x_lo, x_hi = inner[0], inner[2]
+    if not (math.isfinite(low) and math.isfinite(high) and math.isfinite(x_lo)
+            and math.isfinite(x_hi)) or high <= low or x_hi <= x_lo:
+        raise ParameterError("scene", frame.name, "the superposed model needs a barricade on "
+                             "each side (a field drawn without barricades has no frame)")
+    return float(x_lo), float(low), float(x_hi), float(high)
+
+
 class SceneLibrary:
-    """Tables shared across scenes: straight frames, and cylinders by kind, built on first use.
+    """Tables shared across scenes: frames, and cylinders by kind, built on first use.
 
     One library serves every scene solved with the same BEM settings and ``scene_size`` (the
     wavenumber rule of the direct model, kept equal so that the isolated images carry the same
@@ -204,8 +375,8 @@ class SceneLibrary:
     scene_size : float
         Size of the scenes, m (the direct model's wavenumber rule).
     reach : float
-        Largest distance from a cylinder's axis tabulated, m (farther: its image is dropped,
-        and must be negligible there).
+        Largest distance from a cylinder's axis tabulated, m (farther: its image is left out,
+        below :attr:`SuperposedSceneModel.far_bound`).
     clearance : float, default 1.0
         Smallest tabulated gap to an obstacle, in panel lengths (> 0; closer: direct solve).
     nodes : int, default 10
@@ -215,11 +386,25 @@ class SceneLibrary:
     tolerance : float, default 1e-4
         Target of the trailing Chebyshev coefficients, relative to the interval's smallest
         peak-to-peak image.
+    region : tuple of float, optional
+        ``(xmin, ymin, xmax, ymax)``, m, that a frame which is not straight is tabulated over
+        (:class:`PlaneTable`); default :func:`frame_region` of the frame.
+    frame_settings : FastSettings, optional
+        Tabulation settings of such a frame (default :class:`~.build.FastSettings`).
+    cache : bool, default True
+        Look such a frame's table up in, and store it to, the fast model's on-disk cache.
+    cache_dir : path-like, optional
+        The cache directory (else ``$ELECTROLOCATION_CACHE``, else the user cache directory).
+    progress : bool, default False
+        Show a progress bar while such a frame is tabulated.
     """
 
     def __init__(self, sensor: RingSensor, bem_settings: dict, *, scene_size: float,
                  reach: float, clearance: float = 1.0, nodes: int = 10, rotations: int = 8,
-                 tolerance: float = 1e-4) -> None:
+                 tolerance: float = 1e-4,
+                 region: tuple[float, float, float, float] | None = None,
+                 frame_settings: FastSettings | None = None, cache: bool = True,
+                 cache_dir=None, progress: bool = False) -> None:
         if not isinstance(sensor, RingSensor):
             raise ParameterError("sensor", sensor, "must be a RingSensor")
         self.sensor = RingSensor(receptors=sensor.receptors, radius=sensor.radius, current=1.0)
@@ -228,8 +413,20 @@ class SceneLibrary:
         self.reach = check_positive("reach", reach)
         self.clearance = check_positive("clearance", clearance)
         self.nodes, self.rotations, self.tolerance = int(nodes), int(rotations), float(tolerance)
+        if region is not None:
+            region = tuple(float(v) for v in region)
+            if len(region) != 4 or not (all(math.isfinite(v) for v in region)
+                                        and region[2] > region[0] and region[3] > region[1]):
+                raise ParameterError("region", region,
+                                     "must be finite (xmin, ymin, xmax, ymax), xmax > xmin, "
+                                     "ymax > ymin")
+        self.region = region
+        self.frame_settings = FastSettings() if frame_settings is None else frame_settings
+        if not isinstance(self.frame_settings, FastSettings):
+            raise ParameterError("frame_settings", frame_settings, "must be a FastSettings")
+        self.cache, self.cache_dir, self.progress = bool(cache), cache_dir, bool(progress)
         self._kinds: dict[tuple, DiscKind] = {}
-        self._frames: dict[tuple, tuple[StripTable, object]] = {}
+        self._frames: dict[tuple, tuple[StripTable | PlaneTable, object]] = {}
 
     @property
     def solves(self) -> int:
@@ -241,6 +438,11 @@ class SceneLibrary:
     def kinds(self) -> int:
         """Cylinder kinds tabulated so far."""
         return len(self._kinds)
+
+    @property
+    def frames(self) -> int:
+        """Frames tabulated (or loaded) so far."""
+        return len(self._frames)
 
     # -- cylinders -------------------------------------------------------------------------
 
@@ -299,25 +501,42 @@ class SceneLibrary:
 
     # -- the frame -------------------------------------------------------------------------
 
-    def frame(self, frame: Scene) -> tuple[StripTable, object]:
-        """The strip table of a straight frame and its direct model, built on first use.
+    def frame(self, frame: Scene) -> tuple[StripTable | PlaneTable, object]:
+        """The table of a frame and its model for what the table does not serve, on first use.
+
+        A straight frame (:func:`frame_extent`) gets a :class:`StripTable` (seconds) and its
+        direct :class:`~electrolocation.field.bem.BemModel`; any other (a tank around the
+        barricades) a :class:`PlaneTable` over :attr:`region` or :func:`frame_region`
+        (minutes, or a cache load) and the :class:`~electrolocation.field.fast.FastSceneModel`
+        it wraps, whose fallback is the frame's direct BEM (built on first need).
 
         Parameters
         ----------
         frame : Scene
-            The frame alone (see :func:`frame_extent`).
+            The frame alone.
 
         Returns
         -------
         tuple
-            ``(StripTable, BemModel)``.
+            ``(table, model)``.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``scene`` when the frame has no barricade on a side, or a body that is not
+            an enclosure crosses ``y = 0`` (see :func:`frame_region`).
         """
         from ..bem import BemModel
 
-        x0, x1, low, high = frame_extent(frame)
         key = (tuple((o.geometry.wkb, o.material, o.perfect_conductor, o.panel_size)
                      for o in frame.obstacles), frame.water, float(frame.frequency))
         if key in self._frames:
+            return self._frames[key]
+        try:
+            x0, x1, low, high = frame_extent(frame)
+        except ParameterError:
+            region = frame_region(frame) if self.region is None else self.region
+            self._frames[key] = _tabulate_plane(frame, self, region)
             return self._frames[key]
         model = BemModel(frame, **self.bem_settings)
         gap = self.clearance * float(self.bem_settings["panel_size"]) + self.sensor.radius
@@ -325,6 +544,39 @@ class SceneLibrary:
                                 self.nodes, self.rotations, self.tolerance)
         self._frames[key] = (table, model)
         return self._frames[key]
+
+
+def _tabulate_plane(frame: Scene, library: SceneLibrary,
+                    region: tuple[float, float, float, float]) -> tuple[PlaneTable, object]:
+    """The frame's fast model over ``region``: from the on-disk cache, or built (and stored).
+
+    As :func:`electrolocation.field.fast.scene_model`, with the library's BEM settings (its
+    ``scene_size`` included, so that the frame's images carry the scene's wavenumber rule).
+    """
+    from ..bem import BemModel
+    from .build import build_table
+    from .cache import cache_path, load_table, model_key, save_table
+
+    unit, settings, bem = library.sensor, library.frame_settings, library.bem_settings
+    key = model_key(frame, unit, bem, settings, region)
+    path = cache_path(key, library.cache_dir)
+    loaded = load_table(path, key) if library.cache else None
+    if loaded is not None:
+        model = FastSceneModel(frame, unit, loaded[0], bem, key=key,
+                               max_leaf_error=settings.tolerance)
+        return PlaneTable(model=model, region=region), model
+    start = time.perf_counter()
+    direct = BemModel(frame, **bem)
+    table = build_table(direct, unit, settings, panel_size=float(bem["panel_size"]),
+                        bounds=region, progress=library.progress, bem_settings=bem)
+    seconds = time.perf_counter() - start
+    if library.cache:
+        save_table(path, key, table, {
+            "scene": frame.name, "build_seconds": seconds, "solves": table.solves,
+            "bem": bem, "sensor": [unit.receptors, unit.radius], "superposed_frame": True})
+    model = FastSceneModel(frame, unit, table, bem, direct=direct, key=key,
+                           build_seconds=seconds, max_leaf_error=settings.tolerance)
+    return PlaneTable(model=model, region=region), model
 
 
 def _tabulate_strip(model, unit: RingSensor, x: float, y_min: float, y_max: float, nodes: int,
@@ -360,11 +612,31 @@ def _tabulate_strip(model, unit: RingSensor, x: float, y_min: float, y_max: floa
     return StripTable(lo=lo, hi=hi, values=values, solves=solves)
 
 
+def _far_bound(kind: DiscKind) -> float:
+    """``max_ψ |g(r_max, ψ)|`` bounded by the sum of the outermost node's |coefficients|, V/A."""
+    return float(np.sum(np.abs(kind.values[-1, -1, 0])))
+
+
 class SuperposedSceneModel:
-    """Field model of a random field: the straight frame plus isolated cylinders.
+    """Field model of a random field: the frame plus isolated cylinders.
 
     Build it with :meth:`from_scene`. A field model like the others (``image``,
     ``clearance``); see the module notes for what it leaves out.
+
+    The frame's table (``strip``, kept as ``_strip``) is a :class:`StripTable` for a straight
+    frame and a :class:`PlaneTable` for any other; both have the same two methods, and the
+    model calls them so:
+
+    - ``covers(y, x) -> bool array (P,)``: whether the table serves the sensor centres
+      ``(x, y)`` (m, arrays of shape ``(P,)``). The strip ignores ``x`` (``covers(y)`` works);
+      the plane table needs it.
+    - ``image(receptors, y, theta, x) -> array (P, m)``: images per ampere (V/A) of the
+      covered poses (headings ``theta`` in rad). Again ``x`` is optional for the strip only.
+
+    The frame's model (``frame_model``, kept as ``_frame_model``) serves the rest through
+    ``image(sensor, poses)``: the frame's direct BEM for a strip, the frame's
+    :class:`~electrolocation.field.fast.FastSceneModel` (the same table, with the direct BEM
+    as its fallback) for a plane table.
 
     Parameters
     ----------
@@ -372,18 +644,18 @@ class SuperposedSceneModel:
         The whole scene (its clearance is exact).
     sensor : RingSensor
         The ring the library was built for.
-    strip : StripTable
+    strip : StripTable or PlaneTable
         The frame's table.
-    frame_model : BemModel
-        The frame's direct model (poses the strip does not cover).
+    frame_model : BemModel or FastSceneModel
+        The frame's model for poses the table does not cover.
     discs : DiscTable
         The cylinders.
     kinds : list
         Their kinds (isolated direct models for poses closer than a table's inner radius).
     """
 
-    def __init__(self, scene: Scene, sensor: RingSensor, strip: StripTable, frame_model,
-                 discs: DiscTable, kinds: list) -> None:
+    def __init__(self, scene: Scene, sensor: RingSensor, strip: StripTable | PlaneTable,
+                 frame_model, discs: DiscTable, kinds: list) -> None:
         self._scene = scene
         self._sensor = sensor
         self._strip = strip
@@ -391,6 +663,10 @@ class SuperposedSceneModel:
         self._discs = discs
         self._kinds = kinds
         self._distance = _SignedDistance(scene)
+        outer = np.array([k.offset + math.exp(k.hi[-1]) for k in kinds])
+        self._outer = outer[discs.kind] if discs.count else np.zeros(0)
+        self._far = np.array([_far_bound(k) for k in kinds])
+        self._subsets: dict[bytes, DiscTable] = {}
 
     @classmethod
     def from_scene(cls, scene: Scene, library: SceneLibrary) -> SuperposedSceneModel:
@@ -399,7 +675,7 @@ class SuperposedSceneModel:
         Parameters
         ----------
         scene : Scene
-            A field: separate circles between straight barricades.
+            A field: separate circles between barricades (straight, or in a tank).
         library : SceneLibrary
             Shared tables (same BEM settings and scene size).
 
@@ -410,7 +686,8 @@ class SuperposedSceneModel:
         Raises
         ------
         ParameterError
-            If the scene is not of that form, or larger than the library's ``reach`` allows.
+            If the scene is not of that form, or larger than the library's ``reach`` allows
+            (a cylinder farther than that from a corner of the frame's course).
         """
         if not isinstance(scene, Scene):
             raise ParameterError("scene", scene, "must be a Scene")
@@ -424,7 +701,10 @@ class SuperposedSceneModel:
                       name=f"{scene.name}: frame")
         strip, frame_model = library.frame(frame)
         discs, kinds = library.discs(scene, indices)
-        x0, x1, low, high = frame_extent(frame)
+        if isinstance(strip, PlaneTable):
+            x0, low, x1, high = strip.region
+        else:
+            x0, x1, low, high = frame_extent(frame)
         if discs.count:
             far = float(np.max(np.hypot(*(discs.centre[:, None, :]
                                           - np.array([[x0, low], [x0, high], [x1, low],
@@ -435,12 +715,39 @@ class SuperposedSceneModel:
         return cls(scene, library.sensor, strip, frame_model, discs, kinds)
 
     @property
+    def far_bound(self) -> float:
+        """Largest image a cylinder beyond its table's reach could add, per ampere, V/A.
+
+        Beyond the reach (the library's ``reach`` from the axis) a cylinder is left out of
+        :meth:`image`. This is the largest ``|Φ|`` over the ring's headings of the kinds'
+        tabulated images at the reach (the sum of the absolute Fourier coefficients at the
+        outermost node), summed over the cylinders: farther out an isolated cylinder's image
+        only decays (the far field of a bounded scatterer lit by a source a distance ``r``
+        away, seen by receptors beside it; measured with the direct BEM, a 10 cm aluminium
+        cylinder and the 75 mm ring: about ``r⁻³·³`` from 3 to 20 m, and
+        ``tests/field/test_superposed.py`` checks the bound at 1.5 and 3 times the reach).
+        Multiply by the sensor's current for volts (``docs/solver.md``: below 0.003 µV per
+        cylinder at 1 mA at both scales).
+
+        Returns
+        -------
+        float
+            V/A; 0 without cylinders.
+        """
+        if not self._discs.count:
+            return 0.0
+        return float(np.sum(self._far[self._discs.kind]))
+
+    @property
     def scene(self) -> Scene:
         """The scene."""
         return self._scene
 
     def image(self, sensor: RingSensor, poses: Pose | object) -> np.ndarray:
         """Electric image, V, shape ``(..., m)``: frame plus cylinders, each alone.
+
+        Finite at every pose off the obstacles: a cylinder farther than its table's reach is
+        left out (it would add less than :attr:`far_bound` times the current).
 
         Parameters
         ----------
@@ -463,23 +770,42 @@ class SuperposedSceneModel:
         xy = np.column_stack([flat.x, flat.y])
         rows = np.column_stack([xy, flat.theta])
         out = np.zeros((len(xy), sensor.receptors))
-        strip = self._strip.covers(flat.y)
+        strip = self._strip.covers(flat.y, flat.x)
         if np.any(strip):
-            out[strip] = self._strip.image(sensor.receptors, flat.y[strip], flat.theta[strip])
+            out[strip] = self._strip.image(sensor.receptors, flat.y[strip], flat.theta[strip],
+                                           flat.x[strip])
         if not np.all(strip):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", AccuracyWarning)
                 out[~strip] = self._frame_model.image(self._sensor, flat[~strip])
         discs = self._discs
         if discs.count:
-            near = np.any(np.hypot(xy[:, None, 0] - discs.centre[None, :, 0],
-                                   xy[:, None, 1] - discs.centre[None, :, 1])
-                          < discs.inner[None, :], axis=1)
-            if np.any(~near):
-                out[~near] += discs.image(self._sensor, rows[~near])
+            r = np.hypot(xy[:, None, 0] - discs.centre[None, :, 0],
+                         xy[:, None, 1] - discs.centre[None, :, 1])
+            near = np.any(r < discs.inner[None, :], axis=1)
+            beyond = r > self._outer[None, :]
+            plain = ~near & ~np.any(beyond, axis=1)
+            if np.any(plain):
+                out[plain] += discs.image(self._sensor, rows[plain])
+            far = ~near & ~plain
+            if np.any(far):
+                masks, group = np.unique(beyond[far], axis=0, return_inverse=True)
+                where = np.flatnonzero(far)
+                for number, mask in enumerate(masks):
+                    chosen = where[group.reshape(-1) == number]
+                    out[chosen] += self._subset(~mask).image(self._sensor, rows[chosen])
             for i in np.flatnonzero(near):
                 out[i] += self._near_discs(rows[i])
         return (out * sensor.current).reshape(*pose.shape, sensor.receptors)
+
+    def _subset(self, keep: np.ndarray) -> DiscTable:
+        """The disc table of the cylinders ``keep`` (bool, ``(D,)``), kept for reuse."""
+        tag = keep.tobytes()
+        if tag not in self._subsets:
+            discs = self._discs
+            self._subsets[tag] = dataclasses.replace(
+                discs, centre=discs.centre[keep], kind=discs.kind[keep], inner=discs.inner[keep])
+        return self._subsets[tag]
 
     def _near_discs(self, pose: np.ndarray) -> np.ndarray:
         """Cylinders' images per ampere at one pose within some table's inner radius."""
@@ -488,6 +814,8 @@ class SuperposedSceneModel:
         for d in range(discs.count):
             rel = pose - np.array([*discs.centre[d], 0.0])
             kind = self._kinds[discs.kind[d]]
+            if math.hypot(rel[0], rel[1]) > self._outer[d]:
+                continue  # beyond the reach: left out (far_bound)
             if math.hypot(rel[0], rel[1]) >= kind.inner:
                 single = dataclasses.replace(discs, centre=discs.centre[d:d + 1],
                                              kind=discs.kind[d:d + 1],
