@@ -27,12 +27,12 @@ demo: $(VENV)/.installed
 
 ## test: set up with the test extras and run lint, the layer contract and the whole suite
 test: $(VENV)/.installed-test
-	$(BIN)/ruff check src tests benchmarks tools
+	$(BIN)/ruff check src tests benchmarks tools examples
 	$(BIN)/lint-imports
 	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2
 
 lint: $(VENV)/.installed-test
-	$(BIN)/ruff check src tests benchmarks tools
+	$(BIN)/ruff check src tests benchmarks tools examples
 	$(BIN)/lint-imports
 
 bench: $(VENV)/.installed
