@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .control.course import CourseGovernor
 from .control.feedback import (
     Gains,
     StaticFeedback,
@@ -125,7 +126,16 @@ class Assembly:
             control_period=self.scenario.simulation.control_period,
             finish_x=self.scenario.simulation.finish_x,
             noise=self.noise,
+            course=self.course,
         )
+
+    @property
+    def course(self) -> CourseGovernor | None:
+        """The navigator's course governor (``[controller] heading_limit``), or None."""
+        section = self.scenario.controller
+        if section.heading_limit is None:
+            return None
+        return CourseGovernor(section.heading_limit, section.return_gain, section.return_margin)
 
     @property
     def navigator(self) -> Navigator:
@@ -153,9 +163,11 @@ def build_model(environment: Environment, sensor: RingSensor | None = None, *,
     environment : Environment
         The scenario's ``[environment]`` (a wall, tunnel, arena or scene section).
     sensor : RingSensor, optional
-        The sensor a ``scene_model = "fast"`` scene is tabulated for (default ``RingSensor()``).
+        The sensor a ``scene_model = "fast"`` or ``"superposed"`` scene is tabulated for
+        (default ``RingSensor()``).
     progress : bool, default False
-        Show a bar while a fast scene model is built (it is cached afterwards).
+        Show a bar while a fast scene model, or a superposed model's frame that is not
+        straight, is built (it is cached afterwards).
 
     Returns
     -------
@@ -177,9 +189,12 @@ def build_model(environment: Environment, sensor: RingSensor | None = None, *,
     if env.scene_model == "superposed":
         from .field.fast.superposed import SceneLibrary, SuperposedSceneModel
 
+        # a frame that is not straight (the tank scale's glass tank) is tabulated over
+        # env.region, else the course's water, and kept in the fast model's disk cache
         library = SceneLibrary(sensor or RingSensor(), {
             "dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth},
-            scene_size=scene.size, reach=2.0 * scene.size)
+            scene_size=scene.size, reach=2.0 * scene.size, region=env.region,
+            progress=progress)
         return SuperposedSceneModel.from_scene(scene, library)
     return BemModel(scene, dimension=env.dimension, panel_size=env.panel_size, depth=env.depth)
 
@@ -419,6 +434,14 @@ def build_estimator(section: EstimatorSection, *, wfi: Estimator, design_model: 
                           f"carries the tunnel's width as a state (kind is {section.kind!r})")
     if section.kind == "wfi":
         return StaticEstimator(wfi)
+    if section.kind == "gap":
+        from .estimation.gap import GapEstimator
+
+        gap = section.gap
+        return GapEstimator(sensor.gamma, nearness_voltage=gap.nearness_voltage * sensor.current,
+                            window=gap.window, goal_weight=gap.goal_weight,
+                            heading_limit=gap.heading_limit, sector=gap.sector,
+                            candidates=gap.candidates)
     from .estimation import ImageMap, make_estimator
 
     sigma = section.measurement_noise

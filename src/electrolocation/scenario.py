@@ -259,9 +259,32 @@ class ReferenceSection(_Section):
         return value
 
 
+class GapSection(_Section):
+    """The clutter estimator's parameters (``[estimator.gap]``, ``kind = "gap"``).
+
+    ``docs/navigation.md`` ("Navigating clutter") says where each value comes from.
+    """
+
+    nearness_voltage: float = Field(
+        0.03, gt=0, description="V per A of sensor current: the receptor deviation whose "
+                                "danger is 1/2 (30 µV at 1 mA)")
+    window: float = Field(0.8, gt=0, description="rad: half-width of the headings a receptor "
+                                                 "blocks")
+    goal_weight: float = Field(0.05, ge=0, description="weight of the course heading against "
+                                                       "the danger")
+    heading_limit: float = Field(1.3, gt=0, lt=3.14159, description="rad: the largest heading "
+                                                                   "off the course")
+    sector: float = Field(1.6, gt=0, le=3.14159, description="rad: half-width of the candidate "
+                                                             "headings")
+    candidates: int = Field(61, ge=3, description="candidate headings over ±sector (odd)")
+
+
 class EstimatorSection(_Section):
-    kind: Literal["wfi", "wfi-kalman", "nonlinear", "ukf", "particle"] = Field(
-        "wfi", description="static WFI, or a filter/inversion on it (docs/estimation.md)")
+    kind: Literal["wfi", "wfi-kalman", "nonlinear", "ukf", "particle", "gap"] = Field(
+        "wfi", description="static WFI, a filter/inversion on it (docs/estimation.md), or the "
+                           "clutter estimator (docs/navigation.md)")
+    gap: GapSection = Field(default_factory=GapSection,
+                            description="kind = \"gap\": the clutter estimator's parameters")
     particles: int = Field(256, ge=2, description="particle filter: particles per trajectory")
     scale: bool = Field(False, description="ukf: carry the design tunnel's half-width as a "
                                            "state (0.5–2.5 × the design's)")
@@ -327,6 +350,13 @@ class ControllerSection(_Section):
         None, description="calibrate the gains on this environment: K = K_nominal J^-1 at its "
                           "settled point on the y axis (mixed materials, §3.6.2)")
     strict: bool = Field(False, description="error (not warning) on unstable gains")
+    heading_limit: float | None = Field(
+        None, gt=0, lt=3.14159, description="rad: bound the heading off the course, the "
+        "integral of the applied commands (control.course.CourseGovernor); default: none")
+    return_gain: float = Field(6.0, gt=0, description="1/s: the governor's turn rate per rad "
+                                                      "beyond the limit")
+    return_margin: float = Field(0.2, ge=0, description="rad: added to the excess on the way "
+                                                        "back")
 
     @field_validator("poles")
     @classmethod

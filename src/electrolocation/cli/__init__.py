@@ -23,13 +23,13 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import HardwareError, interruption
-from . import design, figures, image, rig, robust, run, scene, study, sweep
+from . import design, evaluate, figures, image, rig, robust, run, scene, study, sweep
 from ._exit import ExitStatus, epilog, status_for
 from ._signals import SignalGuard
 
 __all__ = ["build_parser", "main"]
 
-_COMMANDS = (run, design, image, figures, rig, robust, scene, study, sweep)
+_COMMANDS = (run, design, image, figures, rig, robust, scene, study, sweep, evaluate)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_finite_array, check_positive, check_real
+from ..control.course import CourseGovernor
 from ..field.base import FieldModel
 from ..noise import SensorNoise
 from ..sensor import RingSensor
@@ -53,6 +54,8 @@ class ClosedLoop:
     noise : SensorNoise, optional
         Sensor noise applied to every reading (``[sensor.noise]``); seeded by its own seed, so
         a run repeats exactly.
+    course : CourseGovernor, optional
+        The navigator's bound on the heading off the course (``[controller] heading_limit``).
     """
 
     model: FieldModel
@@ -64,6 +67,7 @@ class ClosedLoop:
     control_period: float = 0.05
     finish_x: float | None = None
     noise: SensorNoise | None = None
+    course: CourseGovernor | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -75,7 +79,7 @@ class ClosedLoop:
     @property
     def navigator(self) -> Navigator:
         """A navigator of this loop's estimator, controller and vehicle."""
-        return Navigator(self.estimator, self.controller, self.vehicle)
+        return Navigator(self.estimator, self.controller, self.vehicle, course=self.course)
 
     def simulate(
         self,

@@ -45,7 +45,8 @@ def control_steps(duration: float, control_period: float) -> int:
 def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
           finish_x: float | None = None, recording: Recording | None = None,
           record_images: bool = True,
-          on_sample: Callable[[int], None] | None = None) -> Recording:
+          on_sample: Callable[[int], None] | None = None,
+          stop_when: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> Recording:
     """Run ``steps`` control periods (``steps + 1`` samples) of every trajectory of ``world``.
 
     At each sample ``k``: record the poses; ask the world for clearances (stop collided
@@ -72,6 +73,11 @@ def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
         Keep every image (``(steps + 1) × N × m`` floats) when the recording is allocated here.
     on_sample : callable, optional
         Called with the number of samples just completed (a progress bar's ``update``).
+    stop_when : callable, optional
+        ``stop_when(index, poses) -> bool array (K,)``, asked at every sample (after the
+        collision and finish checks) with the active trajectories and their poses ``(K, 3)``:
+        True stops a trajectory there, neither collided nor finished (an evaluation that has
+        already counted it as failed, e.g. turned back). It may keep state of its own.
 
     Returns
     -------
@@ -106,6 +112,10 @@ def drive(navigator: Navigator, world: World, *, steps: int, dt: float,
             done = np.flatnonzero(active & (poses[:, 0] >= finish_x))
             rec.finished[done] = True
             active[done] = False
+        if stop_when is not None and active.any():
+            index = np.flatnonzero(active)
+            stop = np.asarray(stop_when(index, poses[index]), dtype=bool).reshape(index.shape)
+            active[index[stop]] = False
         if not active.any():
             if on_sample is not None:
                 on_sample(samples - k)

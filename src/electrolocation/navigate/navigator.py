@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import check_choice, check_int_at_least, check_positive
+from ..control.course import CourseGovernor
 from ..errors import ParameterError
 from ..vehicle import Unicycle
 from ..wfi import Estimator as WfiEstimator
@@ -104,6 +105,10 @@ class Navigator:
     on_invalid : {"hold", "use"}, default "hold"
         What a flagged reading does (:data:`ON_INVALID`): by default it never drives the
         controller — the trajectory keeps its last command and its estimate.
+    course : CourseGovernor, optional
+        Bound each trajectory's heading off its course, the integral of the commands it
+        applied (:attr:`course_headings`), on every new command before the vehicle's limit
+        (:class:`~electrolocation.control.course.CourseGovernor`); default: no bound.
 
     Examples
     --------
@@ -113,7 +118,8 @@ class Navigator:
     """
 
     def __init__(self, estimator: Estimator | WfiEstimator, controller: Controller,
-                 vehicle: Unicycle, *, on_invalid: str = "hold") -> None:
+                 vehicle: Unicycle, *, on_invalid: str = "hold",
+                 course: CourseGovernor | None = None) -> None:
         if isinstance(estimator, WfiEstimator):
             estimator = StaticEstimator(estimator)
         for name, value, protocol in (("estimator", estimator, Estimator),
@@ -128,7 +134,11 @@ class Navigator:
         self.controller = controller
         self.vehicle = vehicle
         self.on_invalid = check_choice("on_invalid", on_invalid, ON_INVALID)
+        if course is not None and not isinstance(course, CourseGovernor):
+            raise ParameterError("course", type(course).__name__, "must be a CourseGovernor")
+        self.course = course
         self._commands = np.zeros(0)
+        self._headings = np.zeros(0)
         self._estimates = np.zeros((0, 2))
 
     @property
@@ -140,6 +150,15 @@ class Navigator:
     def commands(self) -> np.ndarray:
         """Last limited command of every trajectory, shape ``(N,)``, rad/s (0 before any)."""
         return self._commands.copy()
+
+    @property
+    def course_headings(self) -> np.ndarray:
+        """Heading off the course of every trajectory, shape ``(N,)``, rad.
+
+        The integral of the limited commands applied since :meth:`reset` (each held for one
+        control period), up to the latest :meth:`step`: relative to the start heading.
+        """
+        return self._headings.copy()
 
     @property
     def estimates(self) -> np.ndarray:
@@ -177,6 +196,7 @@ class Navigator:
         self.estimator.reset(count)
         self.controller.reset(count)
         self._commands = np.zeros(count)
+        self._headings = np.zeros(count)
         self._estimates = np.full((count, 2), np.nan)
 
     def _index(self, index: np.ndarray | None, rows: int) -> np.ndarray:
@@ -219,6 +239,7 @@ class Navigator:
                                  "must have shape (K, m): one image per trajectory")
         index = self._index(index, images.shape[0])
         dt = check_positive("dt", dt)
+        self._headings[index] += self._commands[index] * dt
         use = np.ones(index.shape[0], dtype=bool)
         if valid is not None and self.on_invalid == "hold":
             use = np.asarray(valid, dtype=bool).reshape(index.shape)
@@ -228,12 +249,14 @@ class Navigator:
             estimates = self.estimator.estimate(
                 images[use], dt=dt, index=chosen, previous_commands=self._commands[chosen])
             self._estimates[chosen] = estimates
-            commands[use] = self.vehicle.limit(
-                self.controller.command(estimates, dt=dt, index=chosen))
+            wanted = self.controller.command(estimates, dt=dt, index=chosen)
+            if self.course is not None:
+                wanted = self.course.apply(wanted, self._headings[chosen])
+            commands[use] = self.vehicle.limit(wanted)
         self._commands[index] = commands
         return commands
 
     def __repr__(self) -> str:
         return (f"Navigator({self.estimator!r}, {self.controller!r}, "
                 f"turn_rate_limit={self.vehicle.turn_rate_limit:g}, "
-                f"on_invalid={self.on_invalid!r})")
+                f"on_invalid={self.on_invalid!r}, course={self.course!r})")

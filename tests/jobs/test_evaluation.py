@@ -1,0 +1,117 @@
+"""``electrolocation evaluate``: outcomes by the stated rules, a complete folder, reproducible."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from electrolocation.cli import main
+from electrolocation.errors import ParameterError
+from electrolocation.jobs.evaluation import (
+    SUCCESS_CLEARANCE,
+    UTURN_DISTANCE,
+    EvaluationSpec,
+    FieldRun,
+    evaluate,
+    evaluation_record,
+    start_outcomes,
+)
+from electrolocation.results.folder import verify_manifest
+
+
+def _track(xs, ys=None):
+    xs = np.asarray(xs, dtype=float)
+    ys = np.zeros_like(xs) if ys is None else np.asarray(ys, dtype=float)
+    return np.column_stack([xs, ys, np.zeros_like(xs)])
+
+
+def _batch():
+    """Four starts over 5 samples (dt = 1 s): finisher, u-turn, collision, grazing finisher."""
+    nan = np.nan
+    tracks = [
+        _track([0.0, 1.0, 2.0, 3.0, 4.0]),                        # straight to the finish
+        _track([0.0, 1.0, 1.0 - UTURN_DISTANCE - 0.01, nan, nan]),  # turned back, stopped
+        _track([0.0, 1.0, 2.0, nan, nan]),                        # collided at sample 2
+        _track([0.0, 1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 1.0, 1.0, 1.0]),  # finished, grazed
+    ]
+    poses = np.stack(tracks, axis=1)
+    clearance = np.full((5, 4), 0.1)
+    clearance[np.isnan(poses[..., 0])] = np.nan
+    clearance[2, 2] = -0.001
+    clearance[3, 3] = SUCCESS_CLEARANCE / 2
+    collided = np.array([False, False, True, False])
+    finished = np.array([True, False, False, True])
+    return poses, clearance, collided, finished
+
+
+def test_outcomes_follow_the_stated_rules():
+    poses, clearance, collided, finished = _batch()
+    out = start_outcomes(poses, clearance, collided, finished, dt=1.0, start_x=0.0,
+                         finish_x=4.0)
+    np.testing.assert_array_equal(out["success"], [True, False, False, False])
+    np.testing.assert_array_equal(out["uturn"], [False, True, False, False])
+    np.testing.assert_allclose(out["clearance"], [0.1, 0.1, -0.001, SUCCESS_CLEARANCE / 2])
+    # path length over the straight course: 1 straight; the grazer's sidestep adds sqrt(2) - 1
+    np.testing.assert_allclose(out["path_ratio"][[0, 3]], [1.0, (3.0 + np.sqrt(2.0)) / 4.0])
+    assert np.isnan(out["path_ratio"][1]) and np.isnan(out["time"][2])
+    np.testing.assert_allclose(out["time"][[0, 3]], [4.0, 4.0])
+
+
+def test_record_counts_every_start_once_per_band():
+    poses, clearance, collided, finished = _batch()
+    out = start_outcomes(poses, clearance, collided, finished, dt=1.0, start_x=0.0,
+                         finish_x=4.0)
+    runs = [FieldRun("conductive", name, seed, density, None, poses, out)
+            for name in ("wfi", "clutter") for seed, density in ((0, 1.2), (1, 2.0))]
+    spec = EvaluationSpec(fields=2, materials=("conductive",), density_bands=(1.0, 1.5, 2.2))
+    record = evaluation_record(runs, spec, elapsed=1.0)
+    assert [c["navigator"] for c in record["cases"]] == ["wfi", "clutter"]
+    case = record["cases"][0]
+    assert case["starts"] == 8 and sum(b["starts"] for b in case["bands"]) == 8
+    assert case["success_rate"] == pytest.approx(0.25)
+    assert case["collision_rate"] == pytest.approx(0.25)
+    assert case["uturn_rate"] == pytest.approx(0.25)
+    assert record["default_navigator"] in ("wfi", "clutter")
+    json.dumps(record)  # JSON-ready
+
+
+@pytest.mark.parametrize(("name", "changes"), [
+    ("materials", {"materials": ("wood",)}), ("navigators", {"navigators": ("nope",)}),
+    ("fields", {"fields": 0}), ("scale", {"scale": "2m"}),
+    ("density_bands", {"density_bands": (2.0, 1.0)}), ("start_offset", {"start_offset": 1.0}),
+])
+def test_bad_specs_are_named(name, changes):
+    with pytest.raises(ParameterError, match=name):
+        EvaluationSpec(**changes)
+
+
+def test_the_command_writes_a_complete_folder_and_repeats(tmp_path, capsys):
+    out = tmp_path / "evaluation"
+    args = ["evaluate", "--fields", "1", "--seed", "3", "--starts", "2", "--materials",
+            "conductive", "--navigator", "wfi,clutter", "--panel-size", "0.04", "--quiet",
+            "--out", str(out)]
+    assert main(args) == 0
+    record = json.loads((out / "evaluation.json").read_text())
+    assert verify_manifest(out) == []
+    assert (out / "evaluation.png").stat().st_size > 0
+    assert {c["navigator"] for c in record["cases"]} == {"wfi", "clutter"}
+    for case in record["cases"]:
+        assert case["material"] == "conductive" and case["starts"] == 2
+        assert 0.0 <= case["success_rate"] <= case["finish_rate"] <= 1.0
+    assert record["spec"]["seed"] == 3 and record["spec"]["navigators"] == ["wfi", "clutter"]
+    # a second run into the same folder is refused without --overwrite (exit 2), nothing lost
+    assert main(args) == 2
+    assert json.loads((out / "evaluation.json").read_text()) == record
+    # the same spec gives the same trajectories (seeded fields and starts)
+    spec = EvaluationSpec(fields=1, seed=3, starts=2, materials=("conductive",),
+                          navigators=("wfi",), panel_size=0.04)
+    again = evaluation_record(evaluate(spec), spec, elapsed=0.0)
+    assert again["cases"][0] == record["cases"][0]
+
+
+def test_a_bad_option_is_named_with_exit_2(tmp_path, capsys):
+    assert main(["evaluate", "--materials", "wood", "--out", str(tmp_path / "x")]) == 2
+    assert "--materials" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
