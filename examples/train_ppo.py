@@ -43,12 +43,17 @@ class _WallClock(BaseCallback):
         return time.perf_counter() - self.start < self.seconds
 
 
-def evaluate(env, policy, episodes: int, *, reset_policy=None) -> dict:
-    """Success rate (finished), collisions and mean return over seeded episodes."""
+def evaluate(env, policy, episodes: int, *, reset_policy=None, fields: int = 0) -> dict:
+    """Success rate (finished), collisions and mean return over seeded episodes.
+
+    With ``fields``, episode ``k`` runs on the field of generator seed ``k % fields``: the fields
+    of ``electrolocation evaluate --seed 0 --fields N`` (its starts are drawn by the env).
+    """
     finished = collided = 0
     returns = []
     for k in range(episodes):
-        observation, _ = env.reset(seed=10_000 + k)
+        options = {"scene_seed": k % fields} if fields else None
+        observation, _ = env.reset(seed=10_000 + k, options=options)
         if reset_policy is not None:
             reset_policy()
         total, done = 0.0, False
@@ -64,6 +69,20 @@ def evaluate(env, policy, episodes: int, *, reset_policy=None) -> dict:
             "return": float(np.mean(returns))}
 
 
+def _clutter_policy(env, materials: str):
+    """The evaluation's ``clutter`` navigator (the field scenario with its course governor)."""
+    from electrolocation.assembly import assemble
+    from electrolocation.envs.policies import NavigatorPolicy
+    from electrolocation.jobs.evaluation import NAVIGATORS
+    from electrolocation.scenario import load_scenario
+
+    scenario = load_scenario(f"field-{materials}")
+    controller = scenario.controller.model_copy(update=dict(NAVIGATORS["clutter"]["controller"]))
+    scenario = scenario.model_copy(update={"controller": controller,
+                                           "environment": scenario.estimator.design})
+    return NavigatorPolicy.for_env(env, assemble(scenario).navigator)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="electrolocation/Field-v0")
@@ -72,6 +91,10 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=1_000_000)
     parser.add_argument("--n-envs", type=int, default=8)
     parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--eval-fields", type=int, default=0,
+                        help="evaluate on the fields of seeds 0 … N-1 (electrolocation "
+                             "evaluate's), one episode each in turn (default: fields drawn "
+                             "from the episode seeds)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None)
     parser.add_argument("--library-pickle", default=None)
@@ -103,12 +126,20 @@ def main() -> None:
 
     env = gym.make(args.env, **options)
     wfi = wfi_policy(env)
+    clutter = _clutter_policy(env, args.materials) if course in ("field", "corridor") else None
+    fields = args.eval_fields
     rows = [("WFI navigator (scenario's)", evaluate(env, wfi, args.eval_episodes,
-                                                    reset_policy=wfi.reset)),
-            (f"PPO, {model.num_timesteps:,} steps in {trained / 60:.1f} min",
-             evaluate(env, model, args.eval_episodes))]
+                                                    reset_policy=wfi.reset, fields=fields))]
+    if clutter is not None:
+        rows.append(("clutter navigator (WFI + course governor)",
+                     evaluate(env, clutter, args.eval_episodes, reset_policy=clutter.reset,
+                              fields=fields)))
+    rows.append((f"PPO, {model.num_timesteps:,} steps in {trained / 60:.1f} min",
+                 evaluate(env, model, args.eval_episodes, fields=fields)))
+    where = (f"fields of seeds 0-{fields - 1}" if fields
+             else f"seeds 10000-{10_000 + args.eval_episodes - 1}")
     print(f"{args.env}, {args.materials}: {args.eval_episodes} evaluation episodes "
-          f"(seeds 10000-{10_000 + args.eval_episodes - 1}), {os.cpu_count()} cores\n")
+          f"({where}), {os.cpu_count()} cores\n")
     print("| policy | success | collision | mean return |\n|---|---|---|---|")
     for name, r in rows:
         print(f"| {name} | {r['success']:.0%} | {r['collision']:.0%} | {r['return']:.1f} |")
