@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 pytest.importorskip("zarr", reason="the sweep store needs the 'sweep' extra (zarr 3)")
@@ -129,6 +131,15 @@ def test_interrupt_stops_the_running_cells(tmp_path):
     with pytest.raises(KeyboardInterrupt), backend:
         run_sweep(plan, tmp_path / "out", backend, on_cell=interrupt)
     assert len(workers) == 1
-    assert not workers[0].is_alive()  # terminated, not left to finish its cell
+    # terminated (killed by a signal), not left to finish its cell and exit normally. The
+    # pool's own thread may reap the process at the same moment as this one asks, and the
+    # asking side then reads "no exit code yet" once: ask again until the reaper has set it.
+    worker = workers[0]
+    worker.join(timeout=60)
+    for _ in range(200):
+        if worker.exitcode is not None:
+            break
+        time.sleep(0.05)
+    assert worker.exitcode is not None and worker.exitcode < 0
     data = open_sweep(tmp_path / "out")
     assert int((data.status == 1).sum()) == 1  # the one stored before the interrupt

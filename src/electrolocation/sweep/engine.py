@@ -186,6 +186,9 @@ class ProcessBackend:
                 child.terminate()
             for child in ours:
                 child.join(timeout=10)
+                if child.is_alive():  # SIGTERM not acted on in time (a long compiled call)
+                    child.kill()
+                    child.join(timeout=10)
         self._pids.clear()
 
     def map(self, tasks: Iterable[CellTask]) -> Iterator[CellOutcome]:
