@@ -73,14 +73,11 @@ def _clutter_policy(env, materials: str):
     """The evaluation's ``clutter`` navigator (the field scenario with its course governor)."""
     from electrolocation.assembly import assemble
     from electrolocation.envs.policies import NavigatorPolicy
-    from electrolocation.jobs.evaluation import NAVIGATORS
-    from electrolocation.scenario import load_scenario
+    from electrolocation.jobs.evaluation import navigator_scenario
 
-    scenario = load_scenario(f"field-{materials}")
-    controller = scenario.controller.model_copy(update=dict(NAVIGATORS["clutter"]["controller"]))
-    scenario = scenario.model_copy(update={"controller": controller,
-                                           "environment": scenario.estimator.design})
-    return NavigatorPolicy.for_env(env, assemble(scenario).navigator)
+    scenario = navigator_scenario(materials, "clutter")
+    design = scenario.model_copy(update={"environment": scenario.estimator.design})
+    return NavigatorPolicy.for_env(env, assemble(design).navigator)
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("gymnasium")
 
-from electrolocation.envs.field import _draw, _scene, _scene_options
+from electrolocation.envs.field import _draw, _scene_options
 from electrolocation.errors import ParameterError
 from electrolocation.field.fast.multiscene import SceneBatch, SceneParts
 from electrolocation.field.fast.superposed import SuperposedSceneModel
@@ -21,7 +21,7 @@ def models(libraries):
     built = []
     for seed, course in ((1, "field"), (2, "field"), (3, "corridor")):
         options = _scene_options(course, {"radius_min": 0.1, "radius_max": 0.1})
-        scene = _scene(_draw(course, seed, "conductive", options))
+        scene = _draw(course, seed, "conductive", options).scene()
         built.append(SuperposedSceneModel.from_scene(scene, libraries[course]))
     return built
 

@@ -38,22 +38,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "default_navigator) and DIR/evaluation.png. See docs/navigation.md."
         ),
     )
-    parser.add_argument("--fields", type=int, default=100, metavar="N",
+    parser.add_argument("--fields", type=int, metavar="N",
                         help="random fields per material case (default 100)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S",
+    parser.add_argument("--seed", type=int, metavar="S",
                         help="generator seed of the first field (default 0)")
-    parser.add_argument("--materials", type=_names, default=("conductive", "insulating", "mixed"),
-                        metavar="LIST", help="comma-separated material cases (default all three)")
-    parser.add_argument("--navigator", type=_names, default=("wfi", "clutter"), metavar="LIST",
+    parser.add_argument("--materials", type=_names, metavar="LIST",
+                        help="comma-separated material cases (default all three)")
+    parser.add_argument("--navigator", type=_names, metavar="LIST",
+                        dest="navigators",
                         help="comma-separated navigators: wfi (the tunnel-designed baseline), "
                              "clutter, gap (default wfi,clutter)")
-    parser.add_argument("--scale", default="1m", help="1m (default) or tank")
-    parser.add_argument("--starts", type=int, default=5, metavar="K",
+    parser.add_argument("--scale", help="1m (default) or tank")
+    parser.add_argument("--starts", type=int, metavar="K",
                         help="seeded starts per field (default 5)")
     parser.add_argument("--density-bands", type=lambda t: tuple(float(v) for v in t.split(",")),
-                        default=(), metavar="EDGES",
+                        metavar="EDGES",
                         help="comma-separated density band edges, per m² (default: one band)")
-    parser.add_argument("--panel-size", type=float, default=None, metavar="H",
+    parser.add_argument("--panel-size", type=float, metavar="H",
                         help="override the field scenario's largest panel (m): coarser is "
                              "faster and less exact")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
@@ -88,10 +89,11 @@ def run(args: argparse.Namespace) -> int:
     names = {"fields": "--fields", "seed": "--seed", "materials": "--materials",
              "navigators": "--navigator", "scale": "--scale", "starts": "--starts",
              "density_bands": "--density-bands", "panel_size": "--panel-size", "path": "--out"}
+    # the defaults are EvaluationSpec's: only what was given is passed on
+    given = {name: getattr(args, name) for name in names if name != "path"
+             and getattr(args, name) is not None}
     try:
-        spec = EvaluationSpec(fields=args.fields, seed=args.seed, materials=args.materials,
-                              navigators=args.navigator, scale=args.scale, starts=args.starts,
-                              density_bands=args.density_bands, panel_size=args.panel_size)
+        spec = EvaluationSpec(**given)
     except ParameterError as error:
         raise ParameterError(names.get(error.parameter, error.parameter), error.value,
                              error.reason) from None

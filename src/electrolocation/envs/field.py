@@ -21,7 +21,6 @@ frame, so ``scale="tank"`` raises :class:`~electrolocation.errors.ParameterError
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
@@ -32,15 +31,9 @@ from ..errors import ParameterError
 from ..field.fast.multiscene import SceneBatch, SceneParts
 from ..field.fast.superposed import SceneLibrary
 from ..scenario import load_scenario
-from ..scene.files import parse_scene
 from ..scene.generate import GeneratedScene, generate_scene
 from .base import BACK_DISTANCE, Course, ElectricSenseEnv, start_pose
 from .vector import ElectricSenseVectorEnv
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = ["CorridorEnv", "CorridorVectorEnv", "FieldEnv", "FieldVectorEnv", "scene_library"]
 
@@ -63,10 +56,6 @@ def _scene_options(course: str, scene_options: Mapping | None) -> dict:
 
 def _draw(course: str, seed: int, materials: str, options: Mapping) -> GeneratedScene:
     return generate_scene("field", seed=seed, scale="1m", materials=materials, **options)
-
-
-def _scene(drawn: GeneratedScene):
-    return parse_scene(tomllib.loads(drawn.toml()), source=f"{drawn.name} (generated)")
 
 
 def scene_library(course: str = "field", *, scene_options: Mapping | None = None,
@@ -102,7 +91,7 @@ def scene_library(course: str = "field", *, scene_options: Mapping | None = None
 
     sensor = RingSensor(receptors=scenario.sensor.receptors, radius=scenario.sensor.radius,
                         current=scenario.sensor.current)
-    size = _scene(_draw(course, 0, "conductive", _scene_options(course, scene_options))).size
+    size = _draw(course, 0, "conductive", _scene_options(course, scene_options)).scene().size
     return SceneLibrary(sensor, bem, scene_size=size, reach=2.0 * size, **settings)
 
 
@@ -191,7 +180,7 @@ class FieldEnv(ElectricSenseEnv):
         found = self._scenes.get(seed)
         if found is None:
             drawn = _draw(self.course_kind, seed, self.settings.materials, self.scene_options)
-            scene = _scene(drawn)
+            scene = drawn.scene()
             water = scene.water.conductivity
             obstacles = tuple((o.geometry, bool(o.perfect_conductor)
                                or o.material.conductivity > water) for o in scene.obstacles)

@@ -42,12 +42,12 @@ from ..assembly import assemble
 from ..errors import AccuracyWarning, ParameterError
 from ..navigate import SimulatedWorld, control_steps, drive
 from ..results.folder import ResultsFolder
-from ..scenario import load_scenario
+from ..scenario import Scenario, load_scenario
 from ..scene.generate import MATERIAL_CASES, SCALES, generate_scene
 
 __all__ = ["EVALUATION_FILES", "NAVIGATORS", "SUCCESS_CLEARANCE", "UTURN_DISTANCE",
-           "EvaluationSpec", "FieldRun", "evaluate", "evaluation_record", "run_evaluation",
-           "start_outcomes"]
+           "EvaluationSpec", "FieldRun", "evaluate", "evaluation_record", "navigator_scenario",
+           "run_evaluation", "start_outcomes"]
 
 #: A start succeeds only with at least this much clearance all the way, m.
 SUCCESS_CLEARANCE = 0.005
@@ -311,7 +311,28 @@ def _starts(spec: EvaluationSpec, seed: int, half_width: float, start_x: float) 
     return np.column_stack([np.full(spec.starts, start_x), y, theta])
 
 
-def _scenario(material: str, navigator: str, scale: str, panel_size: float | None):
+def navigator_scenario(material: str, navigator: str, scale: str = "1m",
+                       panel_size: float | None = None) -> Scenario:
+    """The built-in field scenario of a material case with a navigator's overrides.
+
+    Parameters
+    ----------
+    material : str
+        A material case (``field-<material>``, ``tank-field-<material>``).
+    navigator : str
+        A name of :data:`NAVIGATORS`.
+    scale : {"1m", "tank"}, default "1m"
+        Which field scenario.
+    panel_size : float, optional
+        Override of its largest boundary panel, m.
+
+    Returns
+    -------
+    Scenario
+    """
+    check_choice("material", material, MATERIAL_CASES)
+    check_choice("navigator", navigator, tuple(NAVIGATORS))
+    check_choice("scale", scale, SCALES)
     name = f"{'tank-' if scale == 'tank' else ''}field-{material}"
     scenario = load_scenario(name)
     update: dict[str, object] = {}
@@ -340,18 +361,12 @@ def evaluate(spec: EvaluationSpec, *,
     list of FieldRun
     """
     from ..field.fast.superposed import SceneLibrary, SuperposedSceneModel
-    from ..scene.files import parse_scene
-
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        import tomli as tomllib
 
     runs: list[FieldRun] = []
     for material in spec.materials:
         navigators = {}
         for name in spec.navigators:
-            scenario = _scenario(material, name, spec.scale, spec.panel_size)
+            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size)
             design = scenario.model_copy(update={"environment": scenario.estimator.design})
             navigators[name] = (scenario, assemble(design))
         scenario, first = next(iter(navigators.values()))
@@ -362,7 +377,7 @@ def evaluate(spec: EvaluationSpec, *,
         for seed in range(spec.seed, spec.seed + spec.fields):
             drawn = generate_scene("field", seed=seed, scale=spec.scale, materials=material,
                                    radius_step=0.01)
-            scene = parse_scene(tomllib.loads(drawn.toml()), source=f"{drawn.name} (generated)")
+            scene = drawn.scene()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", AccuracyWarning)
                 if library is None:

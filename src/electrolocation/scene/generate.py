@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -48,6 +49,12 @@ from .._validation import (
     check_positive,
 )
 from ..errors import ParameterError
+from .scene import Scene
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 __all__ = [
     "GENERATOR_VERSION",
@@ -474,6 +481,18 @@ class GeneratedScene:
                 f"{self.finish_x - self.band_start:.4g} m × {2 * self.half_width:.4g} m, "
                 f"narrowest water gap {gap} (min_gap {_fmt(self.parameters['min_gap'])} m); "
                 f"start x = {_fmt(self.start_x)} m, finish x = {_fmt(self.finish_x)} m")
+
+    def scene(self) -> Scene:
+        """The drawn scene, read as its file would be (no file written).
+
+        Returns
+        -------
+        Scene
+            :func:`~electrolocation.scene.files.parse_scene` of :meth:`toml`.
+        """
+        from .files import parse_scene
+
+        return parse_scene(tomllib.loads(self.toml()), source=f"{self.name} (generated)")
 
     def toml(self) -> str:
         """The scene file: a comment header with the parameters and the seed, then the scene.

@@ -46,8 +46,14 @@ from ...scene.obstacle import Circle
 from ...scene.scene import Scene
 from ...sensor import RingSensor
 from .chebyshev import barycentric_weights, chebyshev_points, lagrange_basis
-from .discs import DiscKind, _disc_images, assemble_discs, disc_obstacles
-from .superposed import SceneLibrary, StripTable, SuperposedSceneModel, frame_extent
+from .discs import DiscKind, _disc_images, assemble_discs
+from .superposed import (
+    SceneLibrary,
+    StripTable,
+    SuperposedSceneModel,
+    check_reach,
+    split_frame,
+)
 
 __all__ = ["SceneBatch", "SceneParts"]
 
@@ -130,27 +136,16 @@ class SceneParts:
         ParameterError
             If the scene is not of that form, or larger than the library's ``reach`` allows.
         """
-        if not isinstance(scene, Scene):
-            raise ParameterError("scene", scene, "must be a Scene")
-        indices = disc_obstacles(scene)
-        chosen = set(indices)
-        rest = [o for i, o in enumerate(scene.obstacles) if i not in chosen]
-        if any(isinstance(o.outline, Circle) for o in rest):
-            raise ParameterError("scene", scene.name, "touching circles are not separate "
-                                 "cylinders: the superposed model needs separate ones")
-        frame = Scene(tuple(rest), water=scene.water, frequency=scene.frequency,
-                      name=f"{scene.name}: frame")
+        indices, frame = split_frame(scene)
         strip, frame_model = library.frame(frame)
+        if not isinstance(strip, StripTable):
+            raise ParameterError("scene", scene.name,
+                                 "must have a straight frame (a strip table): the batch does "
+                                 "not interpolate a frame tabulated in x and y (tank scale)")
         kinds = tuple(library.kind(scene.obstacles[i], scene.water, scene.frequency)
                       for i in indices)
         centre = np.array([scene.obstacles[i].outline.center for i in indices]).reshape(-1, 2)
-        if len(centre):
-            x0, x1, low, high = frame_extent(frame)
-            corners = np.array([[x0, low], [x0, high], [x1, low], [x1, high]])
-            far = float(np.max(np.hypot(*(centre[:, None, :] - corners[None]).T)))
-            if far > library.reach:
-                raise ParameterError("library.reach", library.reach,
-                                     f"must be at least {far:.3g} m for scene {scene.name!r}")
+        check_reach(library, scene, frame, strip, centre)
         return cls(scene=scene, sensor=library.sensor, strip=strip, frame_model=frame_model,
                    centre=centre, kinds=kinds)
 

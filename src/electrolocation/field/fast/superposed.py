@@ -689,29 +689,10 @@ class SuperposedSceneModel:
             If the scene is not of that form, or larger than the library's ``reach`` allows
             (a cylinder farther than that from a corner of the frame's course).
         """
-        if not isinstance(scene, Scene):
-            raise ParameterError("scene", scene, "must be a Scene")
-        indices = disc_obstacles(scene)
-        rest = [o for i, o in enumerate(scene.obstacles) if i not in indices]
-        others = [o for o in rest if isinstance(o.outline, Circle)]
-        if others:
-            raise ParameterError("scene", scene.name, "touching circles are not separate "
-                                 "cylinders: the superposed model needs separate ones")
-        frame = Scene(tuple(rest), water=scene.water, frequency=scene.frequency,
-                      name=f"{scene.name}: frame")
+        indices, frame = split_frame(scene)
         strip, frame_model = library.frame(frame)
         discs, kinds = library.discs(scene, indices)
-        if isinstance(strip, PlaneTable):
-            x0, low, x1, high = strip.region
-        else:
-            x0, x1, low, high = frame_extent(frame)
-        if discs.count:
-            far = float(np.max(np.hypot(*(discs.centre[:, None, :]
-                                          - np.array([[x0, low], [x0, high], [x1, low],
-                                                      [x1, high]])[None]).T)))
-            if far > library.reach:
-                raise ParameterError("library.reach", library.reach,
-                                     f"must be at least {far:.3g} m for scene {scene.name!r}")
+        check_reach(library, scene, frame, strip, discs.centre.reshape(-1, 2))
         return cls(scene, library.sensor, strip, frame_model, discs, kinds)
 
     @property
@@ -833,3 +814,73 @@ class SuperposedSceneModel:
     def __repr__(self) -> str:
         return (f"SuperposedSceneModel({self._scene.name!r}, {self._discs.count} cylinders, "
                 f"{len(self._kinds)} kinds)")
+
+
+def split_frame(scene: Scene) -> tuple[list[int], Scene]:
+    """A field's separate cylinders and the rest of it, the frame.
+
+    Parameters
+    ----------
+    scene : Scene
+        A field: separate circles between barricades (straight, or in a tank).
+
+    Returns
+    -------
+    indices : list of int
+        The separate cylinders' indices in ``scene.obstacles``.
+    frame : Scene
+        The other obstacles, in the same water.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``scene`` when it is not a Scene, or has circles that touch.
+    """
+    if not isinstance(scene, Scene):
+        raise ParameterError("scene", scene, "must be a Scene")
+    indices = disc_obstacles(scene)
+    chosen = set(indices)
+    rest = [o for i, o in enumerate(scene.obstacles) if i not in chosen]
+    if any(isinstance(o.outline, Circle) for o in rest):
+        raise ParameterError("scene", scene.name, "touching circles are not separate "
+                             "cylinders: the superposed model needs separate ones")
+    frame = Scene(tuple(rest), water=scene.water, frequency=scene.frequency,
+                  name=f"{scene.name}: frame")
+    return indices, frame
+
+
+def check_reach(library: SceneLibrary, scene: Scene, frame: Scene, strip: object,
+                centres: np.ndarray) -> None:
+    """Refuse a field whose cylinders lie farther than the library's reach from its course.
+
+    Parameters
+    ----------
+    library : SceneLibrary
+        Its ``reach``, m.
+    scene : Scene
+        The field (named in the error).
+    frame : Scene
+        Its frame (:func:`split_frame`).
+    strip : StripTable or PlaneTable
+        The frame's table: a plane table's region, else the straight frame's extent, is the
+        course.
+    centres : numpy.ndarray, shape ``(D, 2)``
+        The cylinders' centres, m.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``library.reach`` when a cylinder is farther than that from a corner of the
+        course.
+    """
+    if not len(centres):
+        return
+    if isinstance(strip, PlaneTable):
+        x0, low, x1, high = strip.region
+    else:
+        x0, x1, low, high = frame_extent(frame)
+    corners = np.array([[x0, low], [x0, high], [x1, low], [x1, high]])
+    far = float(np.max(np.hypot(*(centres[:, None, :] - corners[None]).T)))
+    if far > library.reach:
+        raise ParameterError("library.reach", library.reach,
+                             f"must be at least {far:.3g} m for scene {scene.name!r}")
