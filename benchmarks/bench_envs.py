@@ -10,10 +10,13 @@ per reset), counting only the time inside ``step`` (the policy's time is not cou
 actions come from ``--policy``: ``wfi`` (the ``field-conductive`` WFI navigator, batched:
 episodes mostly end at the finish line), ``random`` (uniform actions: mostly collisions) or
 ``straight`` (zero turn rate). ``--scene-seeds N`` draws the fields from N fixed seeds (their
-scenes kept: no drawing at a reset) instead of a fresh field per reset. Usage::
+scenes kept: no drawing at a reset) instead of a fresh field per reset. ``--contact-distance D``
+overrides the environments' contact distance (m; default: one panel, the gap the tables resolve;
+0 lets vehicles touch, and the poses within a panel are solved by the direct BEM). Usage::
 
     python benchmarks/bench_envs.py [--num-envs 64] [--steps 300] [--single-steps 2000]
         [--repeats 3] [--policy wfi] [--scene-seeds 0] [--materials conductive]
+        [--contact-distance D]
 """
 
 from __future__ import annotations
@@ -82,6 +85,7 @@ def main() -> None:
     parser.add_argument("--scene-seeds", type=int, default=0)
     parser.add_argument("--materials", default="conductive")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--contact-distance", type=float, default=None)
     parser.add_argument("--library-pickle", default=None,
                         help="a pickled SceneLibrary to use (and write, if missing)")
     args = parser.parse_args()
@@ -97,6 +101,8 @@ def main() -> None:
     options = {"library": library, "materials": args.materials}
     if args.scene_seeds:
         options["scene_seeds"] = range(1000, 1000 + args.scene_seeds)
+    if args.contact_distance is not None:
+        options["contact_distance"] = args.contact_distance
     n = args.num_envs
     envs = gym.make_vec("electrolocation/Field-v0", num_envs=n,
                         vectorization_mode="vector_entry_point", **options)
@@ -131,6 +137,7 @@ def main() -> None:
           f"end; NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}")
     print(f"Field-v0, {args.materials}, policy {args.policy}, "
           f"{'fresh field per reset' if not args.scene_seeds else f'{args.scene_seeds} seeds'}; "
+          f"contact distance {settings.contact_distance:g} m; "
           f"library {library.kinds} kinds, built and warmed up in {warm:.0f} s (not counted)\n")
     print("| environment | steps/s (median) | runs | episodes ended: collision / finish / "
           "left / time |\n|---|---|---|---|")

@@ -248,3 +248,38 @@ def test_the_policy_is_the_navigators_command_over_the_limit(make):
     actions, state = policy.predict(np.stack([observation] * 3), episode_start=np.ones(3))
     assert actions.shape == (3, 1) and state is None
     np.testing.assert_allclose(actions[:, 0], action[0], rtol=1e-6)
+
+
+def test_a_field_counts_contact_within_the_gap_its_tables_resolve(make, libraries):
+    library = libraries["field"]
+    env = make("electrolocation/Field-v0").unwrapped
+    s = env.settings
+    # the coarse library: 4 cm panels, tables down to one panel from an obstacle
+    assert s.contact_distance == pytest.approx(library.clearance * 0.04)
+    assert make("electrolocation/Tunnel-v0").unwrapped.settings.contact_distance == 0.0
+    # start 1 cm outside the contact distance from the lower barricade (y = −0.95 m, no
+    # cylinder before x = 0.4 m), heading 0.6 rad towards it: the step ends inside it
+    y = -0.95 + s.sensor.radius + s.contact_distance + 0.01
+    env.reset(seed=0, options={"start": [0.0, y, -0.6]})
+    last = env._observation.copy()
+    calls = []
+    batch = env._batch
+    original = batch.image
+    batch.image = lambda *a, **k: calls.append(a) or original(*a, **k)
+    try:
+        observation, reward, terminated, _, info = env.step(np.zeros(1, dtype=np.float32))
+    finally:
+        batch.image = original
+    assert 0.0 < info["clearance"] <= s.contact_distance
+    assert info["collision"] and terminated and reward < -s.collision_penalty + 1
+    assert not calls  # no image computed closer than the tables resolve
+    np.testing.assert_array_equal(observation, last)
+    with pytest.raises(ParameterError) as error:
+        env.reset(options={"start": [0.0, -0.95 + s.sensor.radius + 0.5 * s.contact_distance,
+                                     0.0]})
+    assert error.value.parameter == "options['start']"
+    with pytest.raises(ParameterError) as error:
+        make("electrolocation/Field-v0", contact_distance=-0.01)
+    assert error.value.parameter == "contact_distance"
+    closer = make("electrolocation/Field-v0", contact_distance=0.0).unwrapped
+    assert closer.settings.contact_distance == 0.0

@@ -131,6 +131,10 @@ class Settings:
         Largest reward subtracted per step for clearance below the margin.
     clearance_margin : float
         Clearance below which a step is penalised, m.
+    contact_distance : float
+        Clearance at or below which the vehicle has collided, m (the field model's
+        :attr:`~electrolocation.field.fast.superposed.SceneLibrary.resolution` for the fields,
+        0 for the analytic tunnel).
     image_scale : float
         The observation's voltage scale, V.
     """
@@ -149,6 +153,7 @@ class Settings:
     collision_penalty: float
     clearance_penalty: float
     clearance_margin: float
+    contact_distance: float
     image_scale: float
     _estimator: list = field(default_factory=list, repr=False, compare=False)
 
@@ -180,7 +185,7 @@ def make_settings(course: str, materials: str, *, scale: str, noise: float,
                   control_period: float | None, time_limit: float | None,
                   observe_estimates: bool, collision_penalty: float,
                   clearance_penalty: float, clearance_margin: float | None,
-                  course_length: float) -> Settings:
+                  contact_distance: float, course_length: float) -> Settings:
     """Validate an environment's options and fill in the defaults of its scenario.
 
     Parameters
@@ -202,6 +207,8 @@ def make_settings(course: str, materials: str, *, scale: str, noise: float,
         Reward terms (≥ 0).
     clearance_margin : float or None
         m; None: the sensor radius.
+    contact_distance : float
+        Clearance of a collision, m (≥ 0).
     course_length : float
         Start to finish line, m (for the default time limit).
 
@@ -234,7 +241,9 @@ def make_settings(course: str, materials: str, *, scale: str, noise: float,
         noise=check_nonnegative("noise", noise), observe_estimates=bool(observe_estimates),
         collision_penalty=check_nonnegative("collision_penalty", collision_penalty),
         clearance_penalty=check_nonnegative("clearance_penalty", clearance_penalty),
-        clearance_margin=margin, image_scale=IMAGE_SCALE[scale])
+        clearance_margin=margin,
+        contact_distance=check_nonnegative("contact_distance", contact_distance),
+        image_scale=IMAGE_SCALE[scale])
 
 
 # -- the definitions, batched over copies ------------------------------------------------------
@@ -284,7 +293,7 @@ def outcome(settings: Settings, before: np.ndarray, after: np.ndarray, clearance
         ``left_course`` (bool), each shape ``(K,)``.
     """
     s = settings
-    collision = clearance <= 0.0
+    collision = clearance <= s.contact_distance
     finished = ~collision & (after[:, 0] >= finish_x)
     left = ~collision & ~finished & (after[:, 0] < back_x)
     progress = (after[:, 0] - before[:, 0]) / (s.speed * s.control_period)
@@ -382,8 +391,8 @@ class ElectricSenseEnv(gymnasium.Env):
     divided by the fixed :data:`IMAGE_SCALE` of the scale (10⁻⁴ V at 1 m, 10⁻³ V in the tank),
     float32, shape ``(m,)``; with ``observe_estimates``, the scenario's WFI estimates ``ŷ`` (m)
     and ``θ̂`` (rad) of that image are appended, shape ``(m + 2,)``. After a collision the
-    image cannot be computed (the vehicle overlaps an obstacle): the last observation is
-    repeated.
+    image is not computed (the vehicle touches an obstacle, or is closer than the field model
+    resolves): the last observation is repeated.
 
     **Action** — ``a ∈ [−1, 1]`` (shape ``(1,)``); the turn rate is
     ``u = clip(a, −1, 1) · turn_rate_limit`` rad/s, held for one control period, at constant
@@ -394,9 +403,10 @@ class ElectricSenseEnv(gymnasium.Env):
     for clearance ``c`` (m) below the margin, minus ``collision_penalty`` at a collision or on
     leaving the course.
 
-    **Termination** — collision (clearance ``≤ 0``), the finish line (``x ≥ finish_x``), or
-    leaving the course (``x`` more than :data:`BACK_DISTANCE` behind the start line: 0.4 m at
-    1 m scale, where the fields' barricades end and the models stop being valid).
+    **Termination** — collision (clearance ``≤ contact_distance``), the finish line
+    (``x ≥ finish_x``), or leaving the course (``x`` more than :data:`BACK_DISTANCE` behind
+    the start line: 0.4 m at 1 m scale, where the fields' barricades end and the models stop
+    being valid).
     **Truncation** — ``time_limit``.
 
     Parameters
@@ -425,6 +435,13 @@ class ElectricSenseEnv(gymnasium.Env):
         Subtracted per step at zero clearance, in proportion below the margin.
     clearance_margin : float, optional
         m (default: the sensor radius).
+    contact_distance : float, optional
+        Clearance, m, at or below which the vehicle counts as collided. Default: the closest
+        gap the field model resolves — 0 for the analytic tunnel; one panel (2 cm) for the
+        fields, within which the direct BEM's image is dominated by its panels (see
+        :attr:`~electrolocation.field.fast.superposed.SceneLibrary.resolution`), so that no
+        observation carries that artefact and no step pays for a direct solve. A smaller value
+        lets the vehicle closer: those poses are then solved by the direct BEM (slow; it warns).
     render_mode : {None, "rgb_array"}, default None
         ``"rgb_array"``: :meth:`render` returns an ``H × W × 3`` uint8 picture of the course
         and the trajectory so far.
@@ -441,7 +458,8 @@ class ElectricSenseEnv(gymnasium.Env):
                  turn_rate_limit: float | None = None, control_period: float | None = None,
                  time_limit: float | None = None, observe_estimates: bool = False,
                  collision_penalty: float = 50.0, clearance_penalty: float = 1.0,
-                 clearance_margin: float | None = None, render_mode: str | None = None) -> None:
+                 clearance_margin: float | None = None, contact_distance: float | None = None,
+                 render_mode: str | None = None) -> None:
         super().__init__()
         self._check_scale(scale)
         self.settings = make_settings(
@@ -450,6 +468,8 @@ class ElectricSenseEnv(gymnasium.Env):
             time_limit=time_limit, observe_estimates=observe_estimates,
             collision_penalty=collision_penalty, clearance_penalty=clearance_penalty,
             clearance_margin=clearance_margin,
+            contact_distance=(self._resolution() if contact_distance is None
+                              else contact_distance),
             course_length=self.course_length.get(scale, 4.0))
         if render_mode is not None:
             check_choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
@@ -470,6 +490,14 @@ class ElectricSenseEnv(gymnasium.Env):
 
     def _check_scale(self, scale: str) -> None:
         """Raise :class:`ParameterError` naming ``scale`` where the course has no such scale."""
+
+    def _resolution(self) -> float:
+        """The closest gap between the sensor disc and an obstacle the field model resolves, m.
+
+        The default ``contact_distance``; 0 (the analytic models resolve every gap). Called
+        from ``__init__`` before the settings exist.
+        """
+        return 0.0
 
     def _draw_course(self, rng: np.random.Generator, options: Mapping) -> Course:
         raise NotImplementedError
@@ -518,9 +546,10 @@ class ElectricSenseEnv(gymnasium.Env):
         self.course, self._pose, self._steps = course, pose, 0
         self._trajectory = [pose.copy()]
         clearance = self._clearances(pose[None])
-        if clearance[0] <= 0.0:
+        if clearance[0] <= self.settings.contact_distance:
             raise ParameterError("options['start']", pose.tolist(),
-                                 "the sensor overlaps an obstacle at the start")
+                                 "the sensor overlaps an obstacle at the start, or is within "
+                                 f"contact_distance={self.settings.contact_distance:g} m of one")
         self._observation = self._observe(pose[None])[0]
         info = info_arrays(pose[None], clearance, np.zeros(1, dtype=np.int64),
                            np.array([course.seed]))

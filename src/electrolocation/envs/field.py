@@ -131,17 +131,17 @@ class FieldEnv(ElectricSenseEnv):
     def __init__(self, materials: str = "conductive", *, library: SceneLibrary | None = None,
                  scene_options: Mapping | None = None, scene_seeds: Sequence[int] | None = None,
                  **options) -> None:
-        super().__init__(materials, **options)
+        if library is not None and not isinstance(library, SceneLibrary):
+            raise ParameterError("library", type(library).__name__,
+                                 "must be a SceneLibrary (see scene_library)")
         self.scene_options = _scene_options(self.course_kind, scene_options)
+        self._library = library  # before the settings: their contact distance is its resolution
+        super().__init__(materials, **options)
         if library is not None:
-            if not isinstance(library, SceneLibrary):
-                raise ParameterError("library", type(library).__name__,
-                                     "must be a SceneLibrary (see scene_library)")
             own, sensor = library.sensor, self.settings.sensor
             if own.receptors != sensor.receptors or not np.isclose(own.radius, sensor.radius):
                 raise ParameterError("library", library.sensor,
                                      f"must be built for the scenario's sensor ({sensor})")
-        self._library = library
         if scene_seeds is not None:
             seeds = [check_int_at_least("scene_seeds", s, 0) for s in scene_seeds]
             if not seeds:
@@ -158,6 +158,9 @@ class FieldEnv(ElectricSenseEnv):
                 "scale", scale, f"{type(self).__name__} runs on the superposed model, which "
                 "needs straight barricades alone; the tank-scale field stands inside the glass "
                 "tank: only scale='1m' is supported (Tunnel-v0 has both)")
+
+    def _resolution(self) -> float:
+        return self.library.resolution
 
     @property
     def library(self) -> SceneLibrary:
@@ -243,6 +246,12 @@ class FieldVectorEnv(ElectricSenseVectorEnv):
     """
 
     env_class: ClassVar[type] = FieldEnv
+
+    def __init__(self, num_envs: int = 1, **options) -> None:
+        if options.get("library") is None:  # one library for every copy, made once
+            options["library"] = scene_library(self.env_class.course_kind,
+                                               scene_options=options.get("scene_options"))
+        super().__init__(num_envs, **options)
 
     def _share(self) -> None:
         first = self.envs[0]

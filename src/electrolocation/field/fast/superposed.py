@@ -435,6 +435,17 @@ class SceneLibrary:
                 + sum(t.solves for t, _ in self._frames.values()))
 
     @property
+    def resolution(self) -> float:
+        """Smallest gap between the sensor disc and an obstacle that the tables serve, m.
+
+        ``clearance`` panel lengths of the library's panel size (closer poses are solved
+        directly, where the direct BEM itself no longer resolves the image: within one panel of
+        a straight wall its image changes by 2–85 % of its peak-to-peak as the sensor moves by
+        less than a panel along the wall, measured on the ``field-*`` barricades).
+        """
+        return self.clearance * float(self.bem_settings["panel_size"])
+
+    @property
     def kinds(self) -> int:
         """Cylinder kinds tabulated so far."""
         return len(self._kinds)
