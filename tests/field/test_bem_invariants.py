@@ -33,6 +33,35 @@ def test_batches_equal_single_poses(cylinders, rng):
     np.testing.assert_allclose(batch, single, rtol=1e-12, atol=1e-18)
 
 
+def test_phase_grouping_does_not_change_the_images(cylinders, rng, monkeypatch):
+    """Right-hand sides, solves and potentials run phase by phase over groups of poses; the
+    groups' size (from ``GROUP_BYTES``) and the threaded-BLAS threshold must not matter."""
+    import electrolocation.field.bem.model as model
+
+    poses = np.column_stack([rng.uniform(-0.02, 0.02, 70), rng.uniform(-0.01, 0.01, 70),
+                             rng.uniform(-np.pi, np.pi, 70)])
+    together = cylinders.image(SENSOR, poses)        # 70 poses: one group, threaded BLAS
+    monkeypatch.setattr(model, "GROUP_BYTES", 1)     # groups of one pose
+    one_by_one = cylinders.image(SENSOR, poses)
+    np.testing.assert_allclose(one_by_one, together, rtol=1e-12, atol=1e-18)
+    single = np.array([cylinders.image(SENSOR, poses[k]) for k in (0, 33, 69)])
+    np.testing.assert_allclose(together[[0, 33, 69]], single, rtol=1e-12, atol=1e-18)
+
+
+def test_single_precision_moves_images_by_float32_rounding_only(cylinders, rng):
+    """``precision="single"`` keeps float32 LU factors: about half the memory (LU and pivots
+    against the double inverse), images within 10⁻⁶ of the double model's (second-kind
+    systems: condition numbers of order 10–100, float32 rounding 6·10⁻⁸)."""
+    single = BemModel(load_scene("two-cylinders"), panel_size=0.01, precision="single")
+    assert single.precision == "single" and cylinders.precision == "double"
+    assert single.nbytes < 0.6 * cylinders.nbytes
+    poses = np.column_stack([rng.uniform(-0.02, 0.02, 5), rng.uniform(-0.01, 0.01, 5),
+                             rng.uniform(-np.pi, np.pi, 5)])
+    double, rounded = cylinders.image(SENSOR, poses), single.image(SENSOR, poses)
+    scale = np.abs(double).max()
+    assert 0 < np.abs(rounded - double).max() < 1e-6 * scale
+
+
 def test_amplitude_image_is_the_in_phase_part(cylinders):
     pose = [0.0, 0.0, 0.4]
     phi = cylinders.complex_image(SENSOR, pose)

@@ -49,7 +49,16 @@ def test_a_built_table_is_stored_and_loaded(cached):
     assert not loaded.direct_built  # nothing was solved
     assert loaded.key == built.key
     poses = np.array([[0.11, 0.0, 0.2], [0.125, 0.005, -1.0]])
-    np.testing.assert_array_equal(loaded.image(SENSOR, poses), built.image(SENSOR, poses))
+    served = loaded.resolved(poses)
+    assert not loaded.direct_built
+    np.testing.assert_array_equal(loaded.image(SENSOR, poses[served]),
+                                  built.image(SENSOR, poses[served]))  # the same table
+    assert not served.all()  # one pose is closer than the table resolves: the fallback
+    fallback = loaded.image(SENSOR, poses[~served])
+    # built lazily, in single precision (the build's own direct model is double)
+    assert loaded.direct_built and loaded.direct.precision == "single"
+    assert built.direct.precision == "double"
+    np.testing.assert_allclose(fallback, built.image(SENSOR, poses[~served]), rtol=1e-6)
 
 
 def test_key_changes_with_every_input():

@@ -274,8 +274,13 @@ def test_tank_frame_is_built_once_and_cached(tank):
     c = SuperposedSceneModel.from_scene(first, again)
     assert c._strip.solves == 0 and c._strip is not a._strip
     poses = _tank_poses(a, 6, seed=5)
-    assert np.allclose(c.image(TANK_SENSOR, poses), a.image(TANK_SENSOR, poses),
+    served = c._strip.covers(poses[:, 1], poses[:, 0]) & c._frame_model.resolved(poses)
+    assert np.allclose(c.image(TANK_SENSOR, poses[served]), a.image(TANK_SENSOR, poses[served]),
                        rtol=1e-12, atol=0.0)
+    # the rest: the loaded frame's fallback is its direct BEM built on first need, in single
+    # precision (the built one's is the double direct model the table was built with)
+    assert np.allclose(c.image(TANK_SENSOR, poses[~served]),
+                       a.image(TANK_SENSOR, poses[~served]), rtol=1e-6, atol=0.0)
 
 
 def test_straight_frames_keep_the_strip(library):

@@ -61,6 +61,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit status (see ``electrolocation --help``).
     """
+    # The command owns its process: numba's OpenMP workers, which by default spin after every
+    # parallel region and take a core from the serial BLAS calls and solver threads that
+    # follow, sleep instead (a warm `run field-conductive`: 13.9 s instead of 15.3 s, 2 cores).
+    # Read when numba first runs a parallel kernel, so it is set before any command; a policy
+    # the user set is kept.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     with SignalGuard() as guard:
         args = argparse.Namespace(command=None)
         try:

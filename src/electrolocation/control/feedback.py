@@ -15,13 +15,15 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-import control
-
 from .._validation import check_int_at_least, check_nonnegative, check_positive, check_real
 from ..errors import DesignError, ParameterError, StabilityWarning
+
+if TYPE_CHECKING:  # python-control is imported where a system object is made (it takes ~1 s,
+    import control  # most of a scenario run's start-up, which needs only the gains)
 
 __all__ = [
     "Gains",
@@ -74,6 +76,8 @@ def plant(speed: float) -> control.StateSpace:
         ``A = [[0, U], [0, 0]]``, ``B = [0, 1]ᵀ``, ``C = I``, ``D = 0``.
     """
     speed = check_positive("speed", speed)
+    import control
+
     return control.ss([[0.0, speed], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1)))
 
 
@@ -97,6 +101,8 @@ def closed_loop(speed: float, gains: Gains, *, curvature: float = 0.0) -> contro
     control.StateSpace
         The closed loop, states and outputs ``(y, θ)``.
     """
+    import control
+
     system = plant(speed)
     if curvature:
         system = control.ss(

@@ -15,8 +15,10 @@ relative to the nominal field's phase (the phase of ``1/γ_water``, ``docs/physi
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -30,7 +32,16 @@ from ._kernels import nearest_panel
 from .electrodes import check_electrodes, electrode_set
 from .panels import PERFECT_CONDUCTOR_CONTRAST, Panels, discretise
 from .quadrature import ModalRule, cosine_transform_rule, depth_rule, planar_rule
-from .system import ModalSystem, factorise, perturbation
+from .system import (
+    PRECISIONS,
+    ModalSystem,
+    assemble,
+    factorise,
+    invert,
+    perturbation,
+    right_hand_side,
+    single_layer_at,
+)
 
 __all__ = ["DIMENSIONS", "RESOLUTION", "THIN_INSULATOR", "BemModel", "in_phase"]
 
@@ -45,6 +56,27 @@ _INSULATING = 1e-3
 THIN_INSULATOR = 3.0
 #: Batches of fewer poses than this evaluate with single-threaded BLAS (see ``_evaluate``).
 SERIAL_BLAS_BELOW = 64
+#: Bytes of right-hand sides and densities, over all wavenumbers, one group of poses may hold
+#: inside :meth:`BemModel.image` (see ``_accumulate``).
+GROUP_BYTES = 128 * 2**20
+#: Threads that share the wavenumbers' solves of a batch of few poses (each with serial BLAS).
+SOLVE_THREADS = min(4, os.cpu_count() or 1)
+
+
+def _solve_all(systems, rhs: list, threads: int) -> list:
+    """Each system's solution of its right-hand sides, the wavenumbers shared by ``threads``."""
+    n = systems[0].panels if systems else 0
+    if threads <= 1 or len(systems) < 2:
+        return [system.solve(r)[:, :n] for system, r in zip(systems, rhs, strict=True)]
+    out: list = [None] * len(systems)
+
+    def share(first: int) -> None:  # wavenumbers first, first + threads, …
+        for i in range(first, len(systems), threads):
+            out[i] = systems[i].solve(rhs[i])[:, :n]
+
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(share, range(min(threads, len(systems)))))
+    return out
 
 
 def in_phase(image: np.ndarray, water_admittivity: complex) -> np.ndarray:
@@ -103,6 +135,11 @@ class BemModel:
         ``|κ|`` from which obstacles are perfect conductors (:mod:`.panels`).
     chunk : int, default 256
         Poses per batch inside :meth:`image` (bounds the memory of right-hand sides).
+    precision : {"double", "single"}, default "double"
+        Of the systems' inverses: ``"single"`` halves their memory and the time of an image of
+        a few poses, moving images by about 10⁻⁷ of their size
+        (:func:`~electrolocation.field.bem.system.invert`); the fast scene model's fallback
+        uses it. The reference is ``"double"``.
     """
 
     def __init__(
@@ -112,6 +149,7 @@ class BemModel:
         min_distance: float | None = None, k_step: float = 0.5,
         scene_size: float | None = None,
         perfect_conductor_contrast: float = PERFECT_CONDUCTOR_CONTRAST, chunk: int = 256,
+        precision: str = "double",
     ) -> None:
         if not isinstance(scene, Scene):
             raise ParameterError("scene", scene, "must be a Scene")
@@ -121,6 +159,7 @@ class BemModel:
         self._dipole_length = dipole_length
         self._panel_size = check_positive("panel_size", panel_size)
         self._chunk = max(1, int(chunk))
+        self._precision = check_choice("precision", precision, PRECISIONS)
         distance = panel_size if min_distance is None else check_positive(
             "min_distance", min_distance)
         self._panels = discretise(scene, panel_size, perfect_conductor_contrast)
@@ -134,8 +173,14 @@ class BemModel:
                 "electric image is zero", UserWarning, stacklevel=2,
             )
         start = time.perf_counter()
+        # every matrix assembled (numba's threads), then every one inverted in place (BLAS's):
+        # alternating per wavenumber, each runtime's spinning threads slow the other's
+        # (see _accumulate); the matrices take the memory the inverses keep
+        matrices = [assemble(self._panels, k) for k in self._rule.wavenumbers] \
+            if self._panels.count else []
         self._systems: tuple[ModalSystem, ...] = tuple(
-            factorise(self._panels, k) for k in self._rule.wavenumbers
+            invert(matrices.pop(0), k, self._panels.count, self._precision)
+            for k in self._rule.wavenumbers
         ) if self._panels.count else ()
         self._setup_seconds = time.perf_counter() - start
 
@@ -217,13 +262,18 @@ class BemModel:
         return self._rule
 
     @property
+    def precision(self) -> str:
+        """``"double"`` or ``"single"``: of the systems' inverses (see the constructor)."""
+        return self._precision
+
+    @property
     def setup_seconds(self) -> float:
         """Wall time spent assembling and factorising, seconds."""
         return self._setup_seconds
 
     @property
     def nbytes(self) -> int:
-        """Memory held by the LU factors, bytes."""
+        """Memory held by the systems (inverses, or single-precision LU factors), bytes."""
         return sum(s.nbytes for s in self._systems)
 
     @property
@@ -363,7 +413,7 @@ class BemModel:
         if self._panels.count == 0:
             return np.zeros((*src[1], pts[0].shape[1]), dtype=complex)
         match = [s for s in self._systems if s.wavenumber == k]
-        system = match[0] if match else factorise(self._panels, k)
+        system = match[0] if match else factorise(self._panels, k, self._precision)
         value = perturbation(self._panels, system, src[0], cur, pts[0]) / self.water_admittivity
         return value.reshape(*src[1], pts[0].shape[1])
 
@@ -398,17 +448,35 @@ class BemModel:
         # there and, alternating with numba's threads, oversubscribes the cores (3-4x slower per
         # call on two cores, the case of a navigation loop). Large batches and the
         # factorisation keep their threads.
-        limit = 1 if len(sources) < SERIAL_BLAS_BELOW else None
-        with threadpool_limits(limits=limit, user_api="blas"):
-            return self._accumulate(out, sources, currents, points, centres, scale)
+        # Such a product reads every inverse once per wavenumber (memory-bound): a few threads
+        # share the wavenumbers, each calling serial BLAS, whose threads do not spin
+        # (``electrolocation run field-conductive``'s fallback poses, 2 cores: half the time).
+        serial = len(sources) < SERIAL_BLAS_BELOW
+        with threadpool_limits(limits=1 if serial else None, user_api="blas"):
+            return self._accumulate(out, sources, currents, points, centres, scale,
+                                    SOLVE_THREADS if serial else 1)
 
-    def _accumulate(self, out, sources, currents, points, centres, scale) -> np.ndarray:
-        for first in range(0, len(sources), self._chunk):
-            part = slice(first, first + self._chunk)
-            for system, weight in zip(self._systems, self._rule.weights, strict=True):
-                out[part] += weight * perturbation(
-                    self._panels, system, sources[part], currents, points[part],
-                    None if centres is None else centres[part], scale)
+    def _accumulate(self, out, sources, currents, points, centres, scale,
+                    threads: int = 1) -> np.ndarray:
+        # The three phases in turn, each over every wavenumber of a group of poses: the
+        # right-hand sides and the potentials are numba's (threaded), the solves BLAS's. Both
+        # runtimes' threads keep spinning for a while after a call, slowing the other's: phase
+        # by phase they alternate once per group, not twice per wavenumber (a build of
+        # obstacle-field's fast table, 2 cores: 146 poses/s instead of 81, measured).
+        panels, systems = self._panels, self._systems
+        rows = sum(system.size for system in systems)
+        group = max(1, min(self._chunk, GROUP_BYTES // (16 * max(rows, 1))))
+        for first in range(0, len(sources), group):
+            part = slice(first, first + group)
+            near = None if centres is None else centres[part]
+            rhs = [right_hand_side(panels, system, sources[part], currents, near, scale)
+                   for system in systems]
+            densities = _solve_all(systems, rhs, threads)
+            del rhs
+            for system, weight, density in zip(systems, self._rule.weights, densities,
+                                                strict=True):
+                out[part] += weight * single_layer_at(panels, system, density, points[part],
+                                                      near, scale)
         return out / self.water_admittivity
 
     def _check_clearance(self, sensor: RingSensor, pose: Pose) -> None:

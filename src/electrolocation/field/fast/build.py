@@ -74,7 +74,7 @@ class FastSettings:
         Largest (root) cell, m.
     margin : float, default 0.15
         The region is the scene's bounds widened by this much on every side, m.
-    batch : int, default 128
+    batch : int, default 512
         Poses per call of the direct solver while building (memory of its right-hand sides).
     discs : bool, default True
         Split off the scene's separate circles (:mod:`.discs`): their isolated images are
@@ -96,7 +96,7 @@ class FastSettings:
     min_cell: float | None = None
     max_cell: float = 0.4
     margin: float = 0.15
-    batch: int = 128
+    batch: int = 512
     discs: bool = True
     collar: float = 0.1
     disc_rotations: int = 8

@@ -144,11 +144,18 @@ class FastSceneModel:
 
     @property
     def direct(self):
-        """The direct :class:`~electrolocation.field.bem.BemModel` (built on first access)."""
+        """The direct :class:`~electrolocation.field.bem.BemModel` (built on first access).
+
+        Built here it keeps its inverses in single precision (``precision="single"``): the
+        fallback serves the few poses next to obstacles, each a pass over every inverse, so
+        half the bytes are half the time (``electrolocation run field-conductive``: 221 such
+        poses), while the images move by about 10⁻⁷ of their size. A direct model handed to
+        the constructor (the one the table was built with) is used as it is.
+        """
         if self._direct is None:
             from ..bem import BemModel
 
-            self._direct = BemModel(self._scene, **self._bem_settings)
+            self._direct = BemModel(self._scene, **{"precision": "single", **self._bem_settings})
         return self._direct
 
     # -- images ---------------------------------------------------------------------------
