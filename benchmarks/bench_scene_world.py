@@ -28,6 +28,7 @@ import numpy as np
 
 from electrolocation.assembly import assemble
 from electrolocation.errors import AccuracyWarning
+from electrolocation.field.bem import BemModel
 from electrolocation.field.fast import scene_model
 from electrolocation.field.fast.cache import cache_path
 from electrolocation.scenario import load_scenario
@@ -76,7 +77,10 @@ def main() -> None:
     load = time.perf_counter() - start
     path = cache_path(fast.key, args.cache_dir)
     start = time.perf_counter()
-    direct = first_model.direct  # kept from the build, else set up now
+    # the reference: the build's direct model if this process built the table, else a new one
+    # in double precision (the fast model's own fallback, first_model.direct, would be single)
+    direct = first_model.direct if built else BemModel(
+        scene, dimension=env.dimension, panel_size=env.panel_size, depth=env.depth)
     direct_setup = time.perf_counter() - start
 
     rng = np.random.default_rng(args.seed)

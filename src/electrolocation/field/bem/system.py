@@ -280,20 +280,8 @@ def solve_density(panels: Panels, system: ModalSystem, sources: np.ndarray,
 
     Parameters
     ----------
-    panels : Panels
-        The boundary discretisation (N panels).
-    system : ModalSystem
-        The factorised system of one wavenumber on ``panels``.
-    sources : numpy.ndarray, shape ``(P, J, 2)``
-        Electrode positions, m.
-    currents : numpy.ndarray, shape ``(J,)``
-        Electrode currents, A (A/m for line electrodes).
-    centres : numpy.ndarray, shape ``(P, 2)``, optional
-        Sensor centres: with ``scale`` (the radius in metres that holds every electrode), the
-        right-hand side uses the multipole expansion of :mod:`._expansion` for far panels.
-    scale : float, default 0.0
-        The radius (m) about ``centres`` that holds every electrode; used only with
-        ``centres``.
+    panels, system, sources, currents, centres, scale
+        As for :func:`right_hand_side` (the system is also solved).
 
     Returns
     -------
