@@ -62,12 +62,14 @@ class FastSettings:
         smallest peak-to-peak image at a cell's nodes. A cell whose estimate still exceeds this
         at ``min_cell``, or whose angular series is too short (the two highest harmonics above
         this), is left to the direct solve.
-    node_clearance : float, default 1.0
+    node_clearance : float, default 1.3
         Smallest clearance of the sensor disc from an obstacle at any tabulated point, in panel
-        lengths of that obstacle (its own ``panel_size`` or the solver's): where the direct
-        model is accurate to 1 %. Closer, its images carry a panel-scale ripple along the
-        boundary (about ``exp(−2π d/h)``), which a table would have to resolve cell by cell;
-        poses there are solved directly.
+        lengths of that obstacle (its own ``panel_size`` or the solver's). Closer, the direct
+        model's images carry a panel-scale ripple along the boundary (about ``exp(−2π d/h)``:
+        measured 1.9 % of the peak-to-peak at one panel on the ``field-*`` barricades), which a
+        smooth table does not follow; at 1.3 panels it is about 0.3 %. At 1.0 a pose of the
+        ``single-plate`` window of ``docs/solver.md`` was off by 2.6 %; at 1.3, 0.17 % at most.
+        Poses closer are solved directly.
     min_cell : float, optional
         Cells are not halved below this size (m); default the panel size.
     max_cell : float, default 0.4
@@ -92,7 +94,7 @@ class FastSettings:
     nodes: int = 7
     rotations: int = 2
     tolerance: float = 1e-2
-    node_clearance: float = 1.0
+    node_clearance: float = 1.3
     min_cell: float | None = None
     max_cell: float = 0.4
     margin: float = 0.15
