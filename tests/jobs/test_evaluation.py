@@ -16,6 +16,7 @@ from electrolocation.jobs.evaluation import (
     FieldRun,
     evaluate,
     evaluation_record,
+    navigator_scenario,
     start_outcomes,
 )
 from electrolocation.results.folder import verify_manifest
@@ -81,6 +82,7 @@ def test_record_counts_every_start_once_per_band():
     ("materials", {"materials": ("wood",)}), ("navigators", {"navigators": ("nope",)}),
     ("fields", {"fields": 0}), ("scale", {"scale": "2m"}),
     ("density_bands", {"density_bands": (2.0, 1.0)}), ("start_offset", {"start_offset": 1.0}),
+    ("turn_rate_limit", {"turn_rate_limit": 0.0}),
 ])
 def test_bad_specs_are_named(name, changes):
     with pytest.raises(ParameterError, match=name):
@@ -114,4 +116,22 @@ def test_the_command_writes_a_complete_folder_and_repeats(tmp_path, capsys):
 def test_a_bad_option_is_named_with_exit_2(tmp_path, capsys):
     assert main(["evaluate", "--materials", "wood", "--out", str(tmp_path / "x")]) == 2
     assert "--materials" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_stated_turn_rate_limit_reaches_every_navigator_and_nothing_else():
+    for name in ("wfi", "clutter", "gap"):
+        shipped = navigator_scenario("insulating", name)
+        faster = navigator_scenario("insulating", name, turn_rate_limit=2 * np.pi)
+        assert faster.vehicle.turn_rate_limit == pytest.approx(2 * np.pi)
+        assert shipped.vehicle.turn_rate_limit == pytest.approx(np.pi)
+        assert faster.vehicle.speed == shipped.vehicle.speed
+        assert faster.estimator == shipped.estimator and faster.controller == shipped.controller
+    with pytest.raises(ParameterError, match="turn_rate_limit"):
+        navigator_scenario("conductive", "wfi", turn_rate_limit=-1.0)
+
+
+def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
+    assert main(["evaluate", "--turn-rate-limit", "0", "--out", str(tmp_path / "x")]) == 2
+    assert "--turn-rate-limit" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

@@ -57,6 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--panel-size", type=float, metavar="H",
                         help="override the field scenario's largest panel (m): coarser is "
                              "faster and less exact")
+    parser.add_argument("--turn-rate-limit", type=float, metavar="W",
+                        help="the vehicle's turn-rate limit for every navigator (rad/s; default "
+                             "the field scenario's: π at 1 m, π/2 at tank scale)")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="results folder (new, or an earlier evaluation's with --overwrite)")
     parser.add_argument("--overwrite", action="store_true",
@@ -88,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
     names = {"fields": "--fields", "seed": "--seed", "materials": "--materials",
              "navigators": "--navigator", "scale": "--scale", "starts": "--starts",
-             "density_bands": "--density-bands", "panel_size": "--panel-size", "path": "--out"}
+             "density_bands": "--density-bands", "panel_size": "--panel-size",
+             "turn_rate_limit": "--turn-rate-limit", "path": "--out"}
     # the defaults are EvaluationSpec's: only what was given is passed on
     given = {name: getattr(args, name) for name in names if name != "path"
              and getattr(args, name) is not None}

@@ -102,6 +102,9 @@ class EvaluationSpec:
         Edges of the density bands success is reported in, cylinders per m².
     panel_size : float, optional
         Override of the scenario's largest boundary panel, m (coarser: faster, less exact).
+    turn_rate_limit : float, optional
+        Override of the field scenario's turn-rate limit, rad/s, for every navigator alike
+        (the stated limit the results hold for; default the scenario's).
     """
 
     fields: int = 100
@@ -114,6 +117,7 @@ class EvaluationSpec:
     start_heading: float = 0.3
     density_bands: tuple[float, ...] = field(default=())
     panel_size: float | None = None
+    turn_rate_limit: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fields", check_int_at_least("fields", self.fields, 1))
@@ -145,6 +149,9 @@ class EvaluationSpec:
         if self.panel_size is not None:
             object.__setattr__(self, "panel_size", check_positive("panel_size",
                                                                   self.panel_size))
+        if self.turn_rate_limit is not None:
+            object.__setattr__(self, "turn_rate_limit",
+                               check_positive("turn_rate_limit", self.turn_rate_limit))
 
     def to_dict(self) -> dict[str, object]:
         """The resolved spec, JSON-ready."""
@@ -312,7 +319,8 @@ def _starts(spec: EvaluationSpec, seed: int, half_width: float, start_x: float) 
 
 
 def navigator_scenario(material: str, navigator: str, scale: str = "1m",
-                       panel_size: float | None = None) -> Scenario:
+                       panel_size: float | None = None,
+                       turn_rate_limit: float | None = None) -> Scenario:
     """The built-in field scenario of a material case with a navigator's overrides.
 
     Parameters
@@ -325,6 +333,8 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
         Which field scenario.
     panel_size : float, optional
         Override of its largest boundary panel, m.
+    turn_rate_limit : float, optional
+        Override of its vehicle's turn-rate limit, rad/s.
 
     Returns
     -------
@@ -342,6 +352,9 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     if panel_size is not None:
         update["environment"] = scenario.environment.model_copy(
             update={"panel_size": panel_size})
+    if turn_rate_limit is not None:
+        update["vehicle"] = scenario.vehicle.model_copy(
+            update={"turn_rate_limit": check_positive("turn_rate_limit", turn_rate_limit)})
     return scenario.model_copy(update=update)
 
 
@@ -366,7 +379,8 @@ def evaluate(spec: EvaluationSpec, *,
     for material in spec.materials:
         navigators = {}
         for name in spec.navigators:
-            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size)
+            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size,
+                                          spec.turn_rate_limit)
             design = scenario.model_copy(update={"environment": scenario.estimator.design})
             navigators[name] = (scenario, assemble(design))
         scenario, first = next(iter(navigators.values()))
