@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from electrolocation.cli import main
+from electrolocation.control.feedback import real_root_gains
 from electrolocation.errors import ParameterError
 from electrolocation.jobs.evaluation import (
+    GAP_STEP_GAIN,
     SUCCESS_CLEARANCE,
     UTURN_DISTANCE,
     EvaluationSpec,
@@ -20,6 +22,7 @@ from electrolocation.jobs.evaluation import (
     start_outcomes,
 )
 from electrolocation.results.folder import verify_manifest
+from electrolocation.scenario import load_scenario
 
 
 def _track(xs, ys=None):
@@ -135,3 +138,19 @@ def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
     assert main(["evaluate", "--turn-rate-limit", "0", "--out", str(tmp_path / "x")]) == 2
     assert "--turn-rate-limit" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("scale", ["1m", "tank"])
+def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
+    scenario = navigator_scenario("mixed", "gap", scale)
+    period = scenario.simulation.control_period
+    section = scenario.controller  # resolved as assembly resolves it: the real-root rule
+    assert section.poles is None and section.k_y is None and section.k_theta is None
+    gains = real_root_gains(scenario.vehicle.speed, 2.0 * section.double_pole)
+    assert gains.k_theta * period == pytest.approx(GAP_STEP_GAIN)
+    assert gains.k_y < 0.0  # the real-root rule: a stable (critically damped) nominal loop
+    # the conducting gains whatever the case (the estimate is material-blind), and the baseline
+    # keeps the scenario's own controller
+    assert scenario.controller.environment == "conductive"
+    assert navigator_scenario("mixed", "wfi", scale).controller == load_scenario(
+        f"{'tank-' if scale == 'tank' else ''}field-mixed").controller

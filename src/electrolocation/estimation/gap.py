@@ -24,7 +24,9 @@ the object's material sign. So
 The estimate is ``[ŷ, θ̂] = [0, −γ*]``: the vehicle's heading relative to the free path, with no
 lateral offset, so the static feedback ``u = K_y ŷ + K_θ θ̂`` of any field scenario turns it
 towards the free heading at ``−K_θ γ*`` (its conducting gains: the nearness is
-material-blind). The design, its parameters and their measured effect are in
+material-blind; ``electrolocation evaluate`` closes that heading loop at ``K_θ`` of
+``−0.5`` per control period, ``jobs.evaluation.GAP_STEP_GAIN``). The design, its parameters
+and their measured effect are in
 ``docs/navigation.md``, "Navigating clutter".
 """
 

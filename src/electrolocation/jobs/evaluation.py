@@ -45,9 +45,9 @@ from ..results.folder import ResultsFolder
 from ..scenario import Scenario, load_scenario
 from ..scene.generate import MATERIAL_CASES, SCALES, generate_scene
 
-__all__ = ["EVALUATION_FILES", "NAVIGATORS", "SUCCESS_CLEARANCE", "UTURN_DISTANCE",
-           "EvaluationSpec", "FieldRun", "evaluate", "evaluation_record", "navigator_scenario",
-           "run_evaluation", "start_outcomes"]
+__all__ = ["EVALUATION_FILES", "GAP_STEP_GAIN", "NAVIGATORS", "SUCCESS_CLEARANCE",
+           "UTURN_DISTANCE", "EvaluationSpec", "FieldRun", "evaluate", "evaluation_record",
+           "navigator_scenario", "run_evaluation", "start_outcomes"]
 
 #: A start succeeds only with at least this much clearance all the way, m.
 SUCCESS_CLEARANCE = 0.005
@@ -64,7 +64,9 @@ EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 #: * ``"clutter"`` — the same, with the course governor (``heading_limit``): the heading off
 #:   the course, integrated from the applied commands, is bounded, so no start turns back;
 #: * ``"gap"`` — the free-heading estimator on the ring's rectified nearness profile
-#:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind).
+#:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind)
+#:   and the heading loop of :data:`GAP_STEP_GAIN` (set by :func:`navigator_scenario`, as it
+#:   depends on the scenario's control period).
 NAVIGATORS: Mapping[str, Mapping[str, Mapping[str, object]]] = MappingProxyType({
     "wfi": MappingProxyType({}),
     "clutter": MappingProxyType({"controller": MappingProxyType({"heading_limit": 1.3})}),
@@ -73,6 +75,13 @@ NAVIGATORS: Mapping[str, Mapping[str, Mapping[str, object]]] = MappingProxyType(
         "controller": MappingProxyType({"environment": "conductive", "calibration": None}),
     }),
 })
+
+#: The ``gap`` navigator's heading gain per control step, ``K_θ · control_period``: its estimate
+#: is the heading off the free direction (``ŷ ≡ 0``), so the loop is ``θ̇ = K_θ (θ − θ_free)``
+#: and each step takes this fraction of the heading error off (1 would be dead-beat, beyond it
+#: the discrete loop overshoots). Realised as the text's real-root rule with the double pole
+#: ``GAP_STEP_GAIN / (2 · control_period)`` (``docs/navigation.md``, "Navigating clutter").
+GAP_STEP_GAIN = -0.5
 
 
 @dataclass(frozen=True)
@@ -349,6 +358,10 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     for section, changes in NAVIGATORS[navigator].items():
         current = getattr(scenario, section)
         update[section] = current.model_copy(update=dict(changes))
+    if navigator == "gap":
+        pole = GAP_STEP_GAIN / (2.0 * scenario.simulation.control_period)
+        update["controller"] = update["controller"].model_copy(update={
+            "double_pole": pole, "poles": None, "k_y": None, "k_theta": None})
     if panel_size is not None:
         update["environment"] = scenario.environment.model_copy(
             update={"panel_size": panel_size})
