@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from electrolocation.assembly import build_controller, build_reference
 from electrolocation.cli import main
-from electrolocation.control.feedback import real_root_gains
 from electrolocation.errors import ParameterError
 from electrolocation.jobs.evaluation import (
     GAP_STEP_GAIN,
@@ -144,9 +144,8 @@ def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
 def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
     scenario = navigator_scenario("mixed", "gap", scale)
     period = scenario.simulation.control_period
-    section = scenario.controller  # resolved as assembly resolves it: the real-root rule
-    assert section.poles is None and section.k_y is None and section.k_theta is None
-    gains = real_root_gains(scenario.vehicle.speed, 2.0 * section.double_pole)
+    gains = build_controller(scenario.controller, speed=scenario.vehicle.speed,
+                             reference=build_reference(scenario.reference)).gains
     assert gains.k_theta * period == pytest.approx(GAP_STEP_GAIN)
     assert gains.k_y < 0.0  # the real-root rule: a stable (critically damped) nominal loop
     # the conducting gains whatever the case (the estimate is material-blind), and the baseline
