@@ -1,6 +1,8 @@
 """What the closed-loop figures draw: the paths, traces and environment of a run, in the units
 their axes state."""
 
+import dataclasses
+
 import matplotlib.colors
 import numpy as np
 import pytest
@@ -133,6 +135,20 @@ def test_states_figure_traces_actual_and_estimated_states_in_cm_and_degrees(tunn
     assert [text.get_text() for text in ax_y.get_legend().get_texts()] == ["actual",
                                                                           "estimated"]
     assert ax_y.get_xlabel() == ax_t.get_xlabel() == "time (s)"
+
+
+def test_a_flat_estimate_gets_a_readable_axis(tunnel_run):
+    # the gap estimator's ŷ is identically zero and a field run has no actual state: the axis
+    # must not autoscale to a span of rounding errors
+    _, trajectories = tunnel_run
+    flat = np.array(trajectories.estimates)
+    flat[..., 0] = 0.0
+    run = dataclasses.replace(trajectories, estimates=flat,
+                              states=np.full_like(trajectories.states, np.nan))
+    ax_y, ax_t = states_figure(run).axes
+    low, high = ax_y.get_ylim()
+    assert low <= -0.5 and high >= 0.5  # cm
+    assert np.ptp(ax_t.get_ylim()) >= 5.0  # deg; a real trace keeps its own span
 
 
 def test_command_figure_draws_each_turn_rate_in_degrees_per_second(tunnel_run):

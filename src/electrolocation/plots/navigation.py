@@ -189,7 +189,10 @@ def _state_axes(ax_y: Axes, ax_t: Axes, trajectories: Trajectories, indices) -> 
                   ls="--")
     ax_y.set_ylabel("lateral y, ŷ (cm)")
     ax_t.set_ylabel("heading θ, θ̂ (deg)")
-    for ax in (ax_y, ax_t):
+    for ax, least in ((ax_y, 1.0), (ax_t, 5.0)):
+        low, high = ax.get_ylim()
+        if high - low < least:  # a flat trace (the gap estimator's ŷ ≡ 0): a readable span
+            ax.set_ylim(min(low, -least / 2), max(high, least / 2))
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.grid(alpha=0.3)
         ax.set_xlabel("time (s)")
