@@ -438,7 +438,9 @@ def build_estimator(section: EstimatorSection, *, wfi: Estimator, design_model: 
         from .estimation.gap import GapEstimator
 
         gap = section.gap
-        return GapEstimator(sensor.gamma, nearness_voltage=gap.nearness_voltage * sensor.current,
+        # the image of a scene scaled with the ring scales as current / length
+        volts = gap.nearness_voltage * sensor.current * gap.design_radius / sensor.radius
+        return GapEstimator(sensor.gamma, nearness_voltage=volts,
                             window=gap.window, goal_weight=gap.goal_weight,
                             heading_limit=gap.heading_limit, sector=gap.sector,
                             candidates=gap.candidates)

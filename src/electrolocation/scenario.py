@@ -266,8 +266,12 @@ class GapSection(_Section):
     """
 
     nearness_voltage: float = Field(
-        0.03, gt=0, description="V per A of sensor current: the receptor deviation whose "
-                                "danger is 1/2 (30 µV at 1 mA)")
+        0.03, gt=0, description="V per A of sensor current, for a ring of design_radius: the "
+                                "receptor deviation whose danger is 1/2 (30 µV at 1 mA)")
+    design_radius: float = Field(
+        0.075, gt=0, description="m: the ring radius nearness_voltage is stated for; the "
+                                 "estimator uses nearness_voltage · design_radius / radius "
+                                 "(images of a scene scaled with the ring scale as 1/length)")
     window: float = Field(0.8, gt=0, description="rad: half-width of the headings a receptor "
                                                  "blocks")
     goal_weight: float = Field(0.05, ge=0, description="weight of the course heading against "
