@@ -7,7 +7,7 @@ single environment (``gymnasium.make``) and the native vector environment of ``-
 copies (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``), the median over
 ``--repeats`` runs of the environment steps per second, autoresets included (a new random field
 per reset), counting only the time inside ``step`` (the policy's time is not counted). The
-actions come from ``--policy``: ``wfi`` (the ``field-conductive`` WFI navigator, batched:
+actions come from ``--policy``: ``wfi`` (the ``field-conductive-wfi`` WFI navigator, batched:
 episodes mostly end at the finish line), ``random`` (uniform actions: mostly collisions) or
 ``straight`` (zero turn rate). ``--scene-seeds N`` draws the fields from N fixed seeds (their
 scenes kept: no drawing at a reset) instead of a fresh field per reset. ``--contact-distance D``

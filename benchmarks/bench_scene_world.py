@@ -1,6 +1,6 @@
 """Benchmark: closed-loop navigation in a boundary-element scene, fast model vs direct BEM.
 
-The loop of a built-in scene scenario (default ``field-conductive``: ``obstacle-field``, 2 cm
+The loop of a built-in scene scenario (default ``field-conductive-wfi``: ``obstacle-field``, 2 cm
 panels, 2.5d, 75 mm ring) with ``--trajectories`` seeded random starts, run once on the fast
 scene model (:mod:`electrolocation.field.fast`, loaded from the cache or built first) and once
 on the direct BEM, in one process. A vehicle-step is one image + estimate + command +
@@ -8,7 +8,7 @@ integration for one trajectory; the rates are marginal (model built or loaded, o
 timing). Also reported: build time, cache file size, cache load time, table memory, and the
 image error of the fast model against the direct BEM on the poses of the direct run. Usage::
 
-    python benchmarks/bench_scene_world.py [--scenario field-conductive] [--trajectories 100]
+    python benchmarks/bench_scene_world.py [--scenario field-conductive-wfi] [--trajectories 100]
         [--steps 20] [--direct-steps 2] [--bounds XMIN,YMIN,XMAX,YMAX] [--cache-dir DIR]
 
 ``--bounds`` tabulates only part of the scene (the starts are drawn inside it and the run is
@@ -48,7 +48,7 @@ def _rate(loop, starts, steps: int) -> tuple[float, object]:
 def main() -> None:
     """Run the benchmark and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="field-conductive")
+    parser.add_argument("--scenario", default="field-conductive-wfi")
     parser.add_argument("--trajectories", type=int, default=100)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--direct-steps", type=int, default=2)

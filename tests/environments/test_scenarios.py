@@ -16,10 +16,12 @@ from electrolocation.scenario import builtin_scenarios, load_scenario
 from electrolocation.sensor import RingSensor
 from electrolocation.wfi import design
 
-CHAPTER_4 = [f"{kind}-{case}" for kind in ("tunnel", "corridor", "field")
-             for case in ("conductive", "insulating", "mixed")]
-CHAPTER_5 = [f"tank-{kind}-{case}" for kind in ("tunnel", "corridor", "field")
-             for case in ("conductive", "insulating", "mixed")]
+CASES = ("conductive", "insulating", "mixed")
+# the text's experiments; its fields with its WFI navigator are the "-wfi" scenarios
+CHAPTER_4 = ([f"{kind}-{case}" for kind in ("tunnel", "corridor") for case in CASES]
+             + [f"field-{case}-wfi" for case in CASES])
+CHAPTER_5 = ([f"tank-{kind}-{case}" for kind in ("tunnel", "corridor") for case in CASES]
+             + [f"tank-field-{case}-wfi" for case in CASES])
 
 
 def test_every_environment_of_the_issue_is_built_in_and_valid():
@@ -32,7 +34,7 @@ def test_every_environment_of_the_issue_is_built_in_and_valid():
         # lateral and angular offsets varied separately, as in the text
         assert np.any((starts[:, 1] != 0) & (starts[:, 2] == 0))
         assert np.any((starts[:, 1] == 0) & (starts[:, 2] != 0))
-        case = name.rsplit("-", 1)[1]
+        case = name.removesuffix("-wfi").rsplit("-", 1)[1]
         if case == "insulating":
             assert scenario.controller.environment == "insulating"
         if case == "mixed":
@@ -41,6 +43,20 @@ def test_every_environment_of_the_issue_is_built_in_and_valid():
         if name.startswith("tank-"):
             assert scenario.vehicle.speed == 0.05
             assert scenario.simulation.control_period * scenario.vehicle.speed == 0.0125
+
+
+@pytest.mark.parametrize("prefix", ["", "tank-"])
+@pytest.mark.parametrize("case", CASES)
+def test_the_field_scenarios_run_the_clutter_navigator_on_the_text_field(prefix, case):
+    clutter = load_scenario(f"{prefix}field-{case}")
+    text = load_scenario(f"{prefix}field-{case}-wfi")
+    assert clutter.estimator.kind == "gap" and text.estimator.kind == "wfi"
+    assert clutter.controller.environment == "conductive"  # material-blind estimate
+    # the same field, ring, speed and starts as the text's experiment
+    assert clutter.environment == text.environment and clutter.sensor == text.sensor
+    assert clutter.vehicle.speed == text.vehicle.speed
+    assert clutter.simulation.initial_poses == text.simulation.initial_poses
+    assert clutter.simulation.control_period == text.simulation.control_period
 
 
 def test_a_scene_environment_needs_an_analytic_design_environment():

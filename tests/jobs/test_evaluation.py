@@ -7,9 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from electrolocation.assembly import build_controller, build_reference
+from electrolocation.assembly import assemble, build_controller, build_reference
 from electrolocation.cli import main
 from electrolocation.errors import ParameterError
+from electrolocation.field.analytic import Wall
 from electrolocation.jobs.evaluation import (
     GAP_STEP_GAIN,
     SUCCESS_CLEARANCE,
@@ -21,6 +22,7 @@ from electrolocation.jobs.evaluation import (
     navigator_scenario,
     start_outcomes,
 )
+from electrolocation.navigate import control_steps
 from electrolocation.results.folder import verify_manifest
 from electrolocation.scenario import load_scenario
 
@@ -85,7 +87,7 @@ def test_record_counts_every_start_once_per_band():
     ("materials", {"materials": ("wood",)}), ("navigators", {"navigators": ("nope",)}),
     ("fields", {"fields": 0}), ("scale", {"scale": "2m"}),
     ("density_bands", {"density_bands": (2.0, 1.0)}), ("start_offset", {"start_offset": 1.0}),
-    ("turn_rate_limit", {"turn_rate_limit": 0.0}),
+    ("turn_rate_limit", {"turn_rate_limit": 0.0}), ("time_budget", {"time_budget": 1.0}),
 ])
 def test_bad_specs_are_named(name, changes):
     with pytest.raises(ParameterError, match=name):
@@ -116,6 +118,24 @@ def test_the_command_writes_a_complete_folder_and_repeats(tmp_path, capsys):
     assert again["cases"][0] == record["cases"][0]
 
 
+def test_each_start_is_simulated_for_the_time_budget():
+    # the default budget is the 1 m field scenarios' own horizon (20 s for 4 m at 0.5 m/s) ...
+    shipped = load_scenario("field-conductive")
+    assert EvaluationSpec().duration(speed=shipped.vehicle.speed, start_x=0.0,
+                                     finish_x=shipped.simulation.finish_x) == pytest.approx(
+        shipped.simulation.duration)
+    # ... and a stated one is what the starts run for, not the scenario's duration
+    spec = EvaluationSpec(fields=1, seed=3, starts=2, materials=("conductive",),
+                          navigators=("wfi",), panel_size=0.04, time_budget=1.2)
+    (run,) = evaluate(spec)
+    # the 1 m fields' course runs from x = 0 to the scenario's finish line
+    horizon = 1.2 * shipped.simulation.finish_x / shipped.vehicle.speed
+    steps = control_steps(horizon, shipped.simulation.control_period)
+    assert run.poses.shape[0] == steps + 1
+    finished = run.outcomes["finished"]
+    assert np.all(run.outcomes["time"][finished] <= horizon + 1e-9)
+
+
 def test_a_bad_option_is_named_with_exit_2(tmp_path, capsys):
     assert main(["evaluate", "--materials", "wood", "--out", str(tmp_path / "x")]) == 2
     assert "--materials" in capsys.readouterr().err
@@ -125,13 +145,24 @@ def test_a_bad_option_is_named_with_exit_2(tmp_path, capsys):
 def test_a_stated_turn_rate_limit_reaches_every_navigator_and_nothing_else():
     for name in ("wfi", "clutter", "gap"):
         shipped = navigator_scenario("insulating", name)
-        faster = navigator_scenario("insulating", name, turn_rate_limit=2 * np.pi)
-        assert faster.vehicle.turn_rate_limit == pytest.approx(2 * np.pi)
-        assert shipped.vehicle.turn_rate_limit == pytest.approx(np.pi)
+        faster = navigator_scenario("insulating", name, turn_rate_limit=3.0)
+        assert faster.vehicle.turn_rate_limit == pytest.approx(3.0)
+        assert shipped.vehicle.turn_rate_limit == pytest.approx(
+            np.pi if name != "gap" else 2 * np.pi)  # the text's scenario, the clutter one
         assert faster.vehicle.speed == shipped.vehicle.speed
         assert faster.estimator == shipped.estimator and faster.controller == shipped.controller
     with pytest.raises(ParameterError, match="turn_rate_limit"):
         navigator_scenario("conductive", "wfi", turn_rate_limit=-1.0)
+
+
+def test_every_navigator_of_an_evaluation_runs_at_one_turn_rate_limit():
+    spec = EvaluationSpec(fields=1, seed=3, starts=1, materials=("conductive",),
+                          navigators=("wfi", "gap"), panel_size=0.04, time_budget=1.1)
+    runs = evaluate(spec)
+    # unstated: the field scenario's (the clutter navigator's 2π), for the baseline too
+    assert [run.turn_rate_limit for run in runs] == pytest.approx([2 * np.pi] * 2)
+    record = evaluation_record(runs, spec, elapsed=0.0)
+    assert [case["turn_rate_limit"] for case in record["cases"]] == pytest.approx([2 * np.pi] * 2)
 
 
 def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
@@ -142,14 +173,39 @@ def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("scale", ["1m", "tank"])
 def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
-    scenario = navigator_scenario("mixed", "gap", scale)
-    period = scenario.simulation.control_period
-    gains = build_controller(scenario.controller, speed=scenario.vehicle.speed,
-                             reference=build_reference(scenario.reference)).gains
-    assert gains.k_theta * period == pytest.approx(GAP_STEP_GAIN)
-    assert gains.k_y < 0.0  # the real-root rule: a stable (critically damped) nominal loop
-    # the conducting gains whatever the case (the estimate is material-blind), and the baseline
-    # keeps the scenario's own controller
-    assert scenario.controller.environment == "conductive"
-    assert navigator_scenario("mixed", "wfi", scale).controller == load_scenario(
-        f"{'tank-' if scale == 'tank' else ''}field-mixed").controller
+    for material in ("conductive", "insulating", "mixed"):
+        scenario = navigator_scenario(material, "gap", scale)
+        assert scenario.estimator.kind == "gap"
+        period = scenario.simulation.control_period
+        gains = build_controller(scenario.controller, speed=scenario.vehicle.speed,
+                                 reference=build_reference(scenario.reference)).gains
+        assert gains.k_theta * period == pytest.approx(GAP_STEP_GAIN)
+        assert gains.k_y < 0.0  # the real-root rule: a stable (critically damped) nominal loop
+        # the conducting gains whatever the case (the estimate is material-blind) ...
+        assert scenario.controller.environment == "conductive"
+        assert scenario.controller.calibration is None
+        # ... and the baseline is the text's navigator, its own gain sign and calibration
+        text = load_scenario(f"{'tank-' if scale == 'tank' else ''}field-{material}-wfi")
+        assert text.estimator.kind == "wfi"
+        assert navigator_scenario(material, "wfi", scale).controller == text.controller
+        if material == "mixed":
+            assert text.controller.calibration is not None
+        else:
+            assert text.controller.environment == material
+
+
+def test_the_gap_nearness_voltage_marks_the_same_relative_distance_at_both_scales():
+    # A scene scaled with the ring has images scaled as 1/length (a point source's potential
+    # is I / (4π σ r)): the analytic wall two ring radii away gives twice the image in the tank
+    # (half the ring), and the danger must be the same there.
+    danger_at = {}
+    for scale in ("1m", "tank"):
+        scenario = navigator_scenario("conductive", "gap", scale)
+        design = scenario.model_copy(update={"environment": scenario.estimator.design})
+        parts = assemble(design)
+        estimator = parts.loop.navigator.estimator
+        image = Wall().image(parts.sensor, [0.0, 2.0 * parts.sensor.radius, 0.0])
+        danger_at[scale] = np.max(np.abs(image - np.median(image))) / estimator.nearness_voltage
+    assert load_scenario("tank-field-conductive").sensor.radius == pytest.approx(
+        load_scenario("field-conductive").sensor.radius / 2)
+    assert danger_at["tank"] == pytest.approx(danger_at["1m"], rel=1e-9)

@@ -60,6 +60,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--turn-rate-limit", type=float, metavar="W",
                         help="the vehicle's turn-rate limit for every navigator (rad/s; default "
                              "the field scenario's: π at 1 m, π/2 at tank scale)")
+    parser.add_argument("--time-budget", type=float, metavar="F",
+                        help="simulated time of each start, as a multiple of the straight "
+                             "course's time (default: the 1 m field scenarios' ratio)")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="results folder (new, or an earlier evaluation's with --overwrite)")
     parser.add_argument("--overwrite", action="store_true",
@@ -92,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     names = {"fields": "--fields", "seed": "--seed", "materials": "--materials",
              "navigators": "--navigator", "scale": "--scale", "starts": "--starts",
              "density_bands": "--density-bands", "panel_size": "--panel-size",
-             "turn_rate_limit": "--turn-rate-limit", "path": "--out"}
+             "turn_rate_limit": "--turn-rate-limit", "time_budget": "--time-budget",
+             "path": "--out"}
     # the defaults are EvaluationSpec's: only what was given is passed on
     given = {name: getattr(args, name) for name in names if name != "path"
              and getattr(args, name) is not None}
@@ -112,12 +116,12 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(record, indent=2))
     else:
         print(f"{'material':<11} {'navigator':<9} {'starts':>6} {'success':>8} "
-              f"{'collision':>9} {'u-turn':>7} {'clearance p5 (mm)':>18}")
+              f"{'collision':>9} {'u-turn':>7} {'finished':>8} {'clearance p5 (mm)':>18}")
         for case in record["cases"]:
             p5 = case["clearance"]["p5"]
             print(f"{case['material']:<11} {case['navigator']:<9} {case['starts']:>6} "
                   f"{100 * case['success_rate']:>7.1f}% {100 * case['collision_rate']:>8.1f}% "
-                  f"{100 * case['uturn_rate']:>6.1f}% "
+                  f"{100 * case['uturn_rate']:>6.1f}% {100 * case['finish_rate']:>7.1f}% "
                   f"{'-' if p5 is None else f'{1000 * p5:.1f}':>18}")
         print(f"default navigator: {record['default_navigator']}; {record['elapsed_s']} s; "
               f"written to {args.out}")

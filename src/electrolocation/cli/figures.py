@@ -21,7 +21,8 @@ CH4 = (
     ("4_3", "tunnel-conductive"), ("4_4", "tunnel-insulating"), ("4_5", "tunnel-mixed"),
     ("4_6-4_7", "corridor-conductive"), ("4_8-4_9", "corridor-insulating"),
     ("4_10-4_11", "corridor-mixed"),
-    ("4_12", "field-conductive"), ("4_13", "field-insulating"), ("4_14", "field-mixed"),
+    ("4_12", "field-conductive-wfi"), ("4_13", "field-insulating-wfi"),
+    ("4_14", "field-mixed-wfi"),
 )
 #: Chapter 5's experiments as simulations: (composite, initial-conditions figure, scenario).
 CH5 = (
@@ -29,8 +30,8 @@ CH5 = (
     ("5_10", "5_11", "tank-tunnel-mixed"),
     ("5_12", "5_13", "tank-corridor-conductive"), ("5_14", "5_15", "tank-corridor-insulating"),
     ("5_16", "5_17", "tank-corridor-mixed"),
-    ("5_18", "5_19", "tank-field-conductive"), ("5_20", "5_21", "tank-field-insulating"),
-    ("5_22", None, "tank-field-mixed"),
+    ("5_18", "5_19", "tank-field-conductive-wfi"), ("5_20", "5_21", "tank-field-insulating-wfi"),
+    ("5_22", None, "tank-field-mixed-wfi"),
 )
 
 

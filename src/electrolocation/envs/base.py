@@ -218,8 +218,12 @@ def make_settings(course: str, materials: str, *, scale: str, noise: float,
     """
     materials = check_choice("materials", materials, MATERIAL_CASES)
     scale = check_choice("scale", scale, SCALES)
+    # the text's scenarios: the tunnel's, and for fields and corridors the text's field with its
+    # WFI navigator (``field-<case>`` itself runs the clutter navigator at 2π rad/s)
     base = "tunnel" if course == "tunnel" else "field"
-    scenario_name = f"{base}-{materials}" if scale == "1m" else f"tank-{base}-{materials}"
+    suffix = "" if course == "tunnel" else "-wfi"
+    scenario_name = (f"{base}-{materials}{suffix}" if scale == "1m"
+                     else f"tank-{base}-{materials}{suffix}")
     scenario = load_scenario(scenario_name)
     sensor = RingSensor(receptors=scenario.sensor.receptors, radius=scenario.sensor.radius,
                         current=scenario.sensor.current)

@@ -100,7 +100,7 @@ class FieldEnv(ElectricSenseEnv):
 
     The options and the definitions of observation, action, reward and termination are those
     of :class:`~electrolocation.envs.base.ElectricSenseEnv`; sensor, vehicle and the WFI
-    navigator are the ``field-<materials>`` scenario's. Each reset draws a field (barricades
+    navigator are the ``field-<materials>-wfi`` scenario's. Each reset draws a field (barricades
     at ``y = ±0.95`` m from ``x = −0.4`` to ``4.4`` m, 1.1–2.2 cylinders per m² of radius
     0.06–0.14 m in ``0.4 ≤ x ≤ 4``, every gap passable) and a start at ``x = 0``,
     ``|y| ≤ 0.3`` m, ``|θ| ≤ 0.3`` rad (as the superposed benchmark's starts).

@@ -174,7 +174,7 @@ def scenario_navigator(name: str) -> Navigator:
 def wfi_policy(env: object) -> NavigatorPolicy:
     """Today's WFI navigator of the environment's scenario, as a policy.
 
-    ``field-<materials>`` for Field-v0 and Corridor-v0 (designed on a 0.45 m conducting
+    ``field-<materials>-wfi`` for Field-v0 and Corridor-v0 (designed on a 0.45 m conducting
     tunnel), ``tunnel-<materials>`` (``tank-tunnel-<materials>``) for Tunnel-v0.
 
     Parameters

@@ -130,7 +130,7 @@ STUDY_CASES = {
     "tunnel": StudyCase("tunnel", None, "0.30 m conducting tunnel (analytic), 7 starts"),
     "corridor": StudyCase("tank-corridor-conductive", (0, 3),
                           "the tank's corridor of steel cylinders (BEM), starts 0 and 3"),
-    "field": StudyCase("tank-field-conductive", (0, 3),
+    "field": StudyCase("tank-field-conductive-wfi", (0, 3),
                        "the tank's field of steel cylinders (BEM), starts 0 and 3"),
 }
 

@@ -5,8 +5,13 @@ For each material case the job draws ``fields`` random fields (``scene.generate`
 builds each one's superposed image model from one shared
 :class:`~electrolocation.field.fast.superposed.SceneLibrary`, and drives every navigator from
 the same seeded starts through it. A navigator is the material case's built-in field scenario
-(``field-<case>``, ``tank-field-<case>``) with the overrides of :data:`NAVIGATORS`; the
-scenario's sensor, vehicle (speed, turn-rate limit), control period and duration are kept.
+(``field-<case>``, ``tank-field-<case>``, or the text's WFI version ``…-wfi``) with the
+overrides of :data:`NAVIGATORS`; the scenario's sensor, vehicle speed and control period are
+kept, and every navigator of a case runs at one turn-rate limit (the spec's, else the field
+scenario's). Each start is simulated for the spec's ``time_budget`` times the straight
+course's time, ``(finish_x − start_x) / speed`` (2.5 by default: the 1 m field scenarios'
+20 s for 4 m at 0.5 m/s, and the same ratio in the tank, where the text's scenarios' 26 s are
+only 1.37 times its 19 s).
 
 **Success** of a start: it finished (``x ≥ finish_x``), never collided, its smallest clearance
 is ≥ :data:`SUCCESS_CLEARANCE`, and it never turned back (``x`` never more than
@@ -56,31 +61,31 @@ UTURN_DISTANCE = 0.3
 #: What ``evaluate`` writes (besides the manifest).
 EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 
-#: The navigators by name: overrides of the field scenario's ``[estimator]`` and
-#: ``[controller]`` (``docs/navigation.md``, "Navigating clutter").
+#: The navigators by name: the built-in scenario each starts from (``{field}`` is the material
+#: case's ``field-<case>`` or ``tank-field-<case>``) and overrides of its sections
+#: (``docs/navigation.md``, "Navigating clutter").
 #:
-#: * ``"wfi"`` — the field scenario as shipped: static WFI designed on a tunnel, static feedback
-#:   (the §3.6 gain sign and calibration of the material case): the baseline;
+#: * ``"wfi"`` — the text's navigator as shipped (``{field}-wfi``): static WFI designed on a
+#:   tunnel, static feedback (the §3.6 gain sign and calibration of the material case): the
+#:   baseline;
 #: * ``"clutter"`` — the same, with the course governor (``heading_limit``): the heading off
 #:   the course, integrated from the applied commands, is bounded, so no start turns back;
-#: * ``"gap"`` — the free-heading estimator on the ring's rectified nearness profile
-#:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind)
-#:   and the heading loop of :data:`GAP_STEP_GAIN` (set by :func:`navigator_scenario`, as it
-#:   depends on the scenario's control period).
-NAVIGATORS: Mapping[str, Mapping[str, Mapping[str, object]]] = MappingProxyType({
-    "wfi": MappingProxyType({}),
-    "clutter": MappingProxyType({"controller": MappingProxyType({"heading_limit": 1.3})}),
-    "gap": MappingProxyType({
-        "estimator": MappingProxyType({"kind": "gap"}),
-        "controller": MappingProxyType({"environment": "conductive", "calibration": None}),
-    }),
+#: * ``"gap"`` — the field scenario as shipped (``{field}``): the free-heading estimator on the
+#:   ring's rectified nearness profile (``[estimator] kind = "gap"``), the conducting gains (its
+#:   estimate is material-blind) and the heading loop of :data:`GAP_STEP_GAIN`.
+NAVIGATORS: Mapping[str, tuple[str, Mapping[str, Mapping[str, object]]]] = MappingProxyType({
+    "wfi": ("{field}-wfi", MappingProxyType({})),
+    "clutter": ("{field}-wfi", MappingProxyType({
+        "controller": MappingProxyType({"heading_limit": 1.3})})),
+    "gap": ("{field}", MappingProxyType({})),
 })
 
 #: The ``gap`` navigator's heading gain per control step, ``K_θ · control_period``: its estimate
 #: is the heading off the free direction (``ŷ ≡ 0``), so the loop is ``θ̇ = K_θ (θ − θ_free)``
 #: and each step takes this fraction of the heading error off (1 would be dead-beat, beyond it
-#: the discrete loop overshoots). Realised as the text's real-root rule with the double pole
-#: ``GAP_STEP_GAIN / (2 · control_period)`` (``docs/navigation.md``, "Navigating clutter").
+#: the discrete loop overshoots). The field scenarios realise it by the text's real-root rule
+#: with the double pole ``GAP_STEP_GAIN / (2 · control_period)`` (``docs/navigation.md``,
+#: "Navigating clutter").
 GAP_STEP_GAIN = -0.5
 
 
@@ -112,8 +117,12 @@ class EvaluationSpec:
     panel_size : float, optional
         Override of the scenario's largest boundary panel, m (coarser: faster, less exact).
     turn_rate_limit : float, optional
-        Override of the field scenario's turn-rate limit, rad/s, for every navigator alike
-        (the stated limit the results hold for; default the scenario's).
+        The vehicle's turn-rate limit for every navigator alike, rad/s (the stated limit the
+        results hold for); default the material case's field scenario's (``field-<case>``:
+        2π rad/s at 1 m, π/2 in the tank), also for the text's navigators.
+    time_budget : float
+        Simulated time of each start, as a multiple (> 1) of the straight course's time
+        ``(finish_x − start_x) / speed``; a start that has not finished by then has timed out.
     """
 
     fields: int = 100
@@ -127,6 +136,7 @@ class EvaluationSpec:
     density_bands: tuple[float, ...] = field(default=())
     panel_size: float | None = None
     turn_rate_limit: float | None = None
+    time_budget: float = 2.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fields", check_int_at_least("fields", self.fields, 1))
@@ -161,6 +171,27 @@ class EvaluationSpec:
         if self.turn_rate_limit is not None:
             object.__setattr__(self, "turn_rate_limit",
                                check_positive("turn_rate_limit", self.turn_rate_limit))
+        budget = check_positive("time_budget", self.time_budget)
+        if budget <= 1.0:
+            raise ParameterError("time_budget", budget,
+                                 "must exceed 1 (the straight course's time)")
+        object.__setattr__(self, "time_budget", budget)
+
+    def duration(self, *, speed: float, start_x: float, finish_x: float) -> float:
+        """Simulated time of each start, s: ``time_budget · (finish_x − start_x) / speed``.
+
+        Parameters
+        ----------
+        speed : float
+            The vehicle's speed, m/s.
+        start_x, finish_x : float
+            The start and finish lines, m.
+
+        Returns
+        -------
+        float
+        """
+        return self.time_budget * (float(finish_x) - float(start_x)) / float(speed)
 
     def to_dict(self) -> dict[str, object]:
         """The resolved spec, JSON-ready."""
@@ -186,6 +217,8 @@ class FieldRun:
         The trajectories (NaN after a trajectory stopped).
     outcomes : dict of str to ndarray
         :func:`start_outcomes` of the starts.
+    turn_rate_limit : float, optional
+        The vehicle's turn-rate limit it ran with, rad/s.
     """
 
     material: str
@@ -195,6 +228,7 @@ class FieldRun:
     scene: object
     poses: np.ndarray
     outcomes: dict[str, np.ndarray]
+    turn_rate_limit: float | None = None
 
 
 def start_outcomes(poses: np.ndarray, clearance: np.ndarray, collided: np.ndarray,
@@ -271,7 +305,8 @@ def evaluation_record(runs: Sequence[FieldRun], spec: EvaluationSpec, *,
     -------
     dict
         ``cases`` (one per material × navigator: ``material``, ``navigator``, ``fields``,
-        ``starts``, ``success_rate``, ``collision_rate``, ``uturn_rate``, ``finish_rate``,
+        ``turn_rate_limit`` (rad/s), ``starts``, ``success_rate``, ``collision_rate``,
+        ``uturn_rate``, ``finish_rate``,
         ``clearance`` (the distribution of each start's smallest clearance, m),
         ``path_length_ratio`` and ``time_to_finish`` (of finished starts), ``bands``
         (success per density band)), ``default_navigator`` (the best overall success),
@@ -296,6 +331,7 @@ def evaluation_record(runs: Sequence[FieldRun], spec: EvaluationSpec, *,
                                                if inside.any() else None)})
             cases.append({
                 "material": material, "navigator": navigator, "fields": len(mine),
+                "turn_rate_limit": mine[0].turn_rate_limit,
                 "starts": int(joined["success"].size),
                 "success_rate": float(joined["success"].mean()),
                 "collision_rate": float(joined["collided"].mean()),
@@ -327,10 +363,14 @@ def _starts(spec: EvaluationSpec, seed: int, half_width: float, start_x: float) 
     return np.column_stack([np.full(spec.starts, start_x), y, theta])
 
 
+def _field_name(material: str, scale: str) -> str:
+    return f"{'tank-' if scale == 'tank' else ''}field-{material}"
+
+
 def navigator_scenario(material: str, navigator: str, scale: str = "1m",
                        panel_size: float | None = None,
                        turn_rate_limit: float | None = None) -> Scenario:
-    """The built-in field scenario of a material case with a navigator's overrides.
+    """The built-in scenario a navigator starts from, for a material case, with its overrides.
 
     Parameters
     ----------
@@ -352,16 +392,12 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     check_choice("material", material, MATERIAL_CASES)
     check_choice("navigator", navigator, tuple(NAVIGATORS))
     check_choice("scale", scale, SCALES)
-    name = f"{'tank-' if scale == 'tank' else ''}field-{material}"
-    scenario = load_scenario(name)
+    name, overrides = NAVIGATORS[navigator]
+    scenario = load_scenario(name.format(field=_field_name(material, scale)))
     update: dict[str, object] = {}
-    for section, changes in NAVIGATORS[navigator].items():
+    for section, changes in overrides.items():
         current = getattr(scenario, section)
         update[section] = current.model_copy(update=dict(changes))
-    if navigator == "gap":
-        pole = GAP_STEP_GAIN / (2.0 * scenario.simulation.control_period)
-        update["controller"] = update["controller"].model_copy(update={
-            "double_pole": pole, "poles": None, "k_y": None, "k_theta": None})
     if panel_size is not None:
         update["environment"] = scenario.environment.model_copy(
             update={"panel_size": panel_size})
@@ -391,15 +427,16 @@ def evaluate(spec: EvaluationSpec, *,
     runs: list[FieldRun] = []
     for material in spec.materials:
         navigators = {}
+        limit = spec.turn_rate_limit
+        if limit is None:  # one limit for every navigator: the field scenario's
+            limit = load_scenario(_field_name(material, spec.scale)).vehicle.turn_rate_limit
         for name in spec.navigators:
-            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size,
-                                          spec.turn_rate_limit)
+            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size, limit)
             design = scenario.model_copy(update={"environment": scenario.estimator.design})
             navigators[name] = (scenario, assemble(design))
         scenario, first = next(iter(navigators.values()))
         env, sim = scenario.environment, scenario.simulation
         bem = {"dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth}
-        steps = control_steps(sim.duration, sim.control_period)
         library = None
         for seed in range(spec.seed, spec.seed + spec.fields):
             drawn = generate_scene("field", seed=seed, scale=spec.scale, materials=material,
@@ -413,6 +450,8 @@ def evaluate(spec: EvaluationSpec, *,
                 model = SuperposedSceneModel.from_scene(scene, library)
             start_x, finish_x = float(drawn.start_x), float(drawn.finish_x)
             starts = _starts(spec, seed, float(drawn.half_width), start_x)
+            steps = control_steps(spec.duration(speed=scenario.vehicle.speed, start_x=start_x,
+                                                finish_x=finish_x), sim.control_period)
             for name, (_, assembly) in navigators.items():
                 runs.append(_drive(name, material, seed, drawn.density, scene, model, assembly,
                                    starts, steps, sim.control_period, start_x, finish_x))
@@ -437,7 +476,8 @@ def _drive(name, material, seed, density, scene, model, assembly, starts, steps,
     outcomes = start_outcomes(rec.poses, rec.clearance, rec.collided, rec.finished, dt=dt,
                               start_x=start_x, finish_x=finish_x)
     return FieldRun(material=material, navigator=name, seed=seed, density=float(density),
-                    scene=scene, poses=rec.poses.copy(), outcomes=outcomes)
+                    scene=scene, poses=rec.poses.copy(), outcomes=outcomes,
+                    turn_rate_limit=float(assembly.vehicle.turn_rate_limit))
 
 
 def _failures(runs: Sequence[FieldRun], spec: EvaluationSpec, most: int = 6) -> list[tuple]:
