@@ -209,3 +209,38 @@ def test_the_gap_nearness_voltage_marks_the_same_relative_distance_at_both_scale
     assert load_scenario("tank-field-conductive").sensor.radius == pytest.approx(
         load_scenario("field-conductive").sensor.radius / 2)
     assert danger_at["tank"] == pytest.approx(danger_at["1m"], rel=1e-9)
+
+
+def test_a_spec_file_gives_the_spec_and_the_options_override_it(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_text('fields = 2\nseed = 7\nmaterials = ["insulating", "mixed"]\n'
+                    'navigators = ["gap"]\nscale = "tank"\ndensity_bands = [5.0, 9.0]\n'
+                    'time_budget = 3.0\n', encoding="utf-8")
+    spec = EvaluationSpec.from_file(path)
+    assert spec == EvaluationSpec(fields=2, seed=7, materials=("insulating", "mixed"),
+                                  navigators=("gap",), scale="tank", density_bands=(5.0, 9.0),
+                                  time_budget=3.0)
+    assert EvaluationSpec.from_file(path, seed=8).seed == 8
+    # an earlier evaluation.json runs the same evaluation again
+    record = tmp_path / "evaluation.json"
+    record.write_text(json.dumps({"cases": [], "spec": spec.to_dict()}), encoding="utf-8")
+    assert EvaluationSpec.from_file(record) == spec
+
+
+def test_a_bad_spec_file_is_named_with_exit_2(tmp_path, capsys):
+    typo = tmp_path / "typo.toml"
+    typo.write_text("fields = 2\nnavigator = [\"gap\"]\n", encoding="utf-8")
+    assert main(["evaluate", "--spec", str(typo), "--out", str(tmp_path / "x")]) == 2
+    assert "navigator: unknown key" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("fields = 0\n", encoding="utf-8")
+    assert main(["evaluate", "--spec", str(bad), "--out", str(tmp_path / "x")]) == 2
+    assert f"{bad}: fields" in capsys.readouterr().err
+    # the option given is named as the option, even with a spec file
+    assert main(["evaluate", "--spec", str(bad), "--fields", "-1",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "--fields" in capsys.readouterr().err
+    assert main(["evaluate", "--spec", str(tmp_path / "absent.toml"),
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "cannot read the spec file" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -63,6 +63,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--time-budget", type=float, metavar="F",
                         help="simulated time of each start, as a multiple of the straight "
                              "course's time (default: the 1 m field scenarios' ratio)")
+    parser.add_argument("--spec", type=Path, metavar="FILE",
+                        help="a spec file: TOML with EvaluationSpec's fields (fields, seed, "
+                             "materials, navigators, scale, …), or an earlier evaluation.json "
+                             "to run the same evaluation again; the options above override it")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="results folder (new, or an earlier evaluation's with --overwrite)")
     parser.add_argument("--overwrite", action="store_true",
@@ -101,10 +105,13 @@ def run(args: argparse.Namespace) -> int:
     given = {name: getattr(args, name) for name in names if name != "path"
              and getattr(args, name) is not None}
     try:
-        spec = EvaluationSpec(**given)
+        spec = (EvaluationSpec(**given) if args.spec is None
+                else EvaluationSpec.from_file(args.spec, **given))
     except ParameterError as error:
-        raise ParameterError(names.get(error.parameter, error.parameter), error.value,
-                             error.reason) from None
+        # an option given is named as the option, a value from the spec file as its key there
+        where = (names.get(error.parameter, error.parameter) if error.parameter in given
+                 or args.spec is None else f"{args.spec}: {error.parameter}")
+        raise ParameterError(where, error.value, error.reason) from None
     total = spec.fields * len(spec.materials)
     with tqdm(total=total, desc="evaluate", unit="field", disable=args.quiet,
               delay=1.0) as bar:

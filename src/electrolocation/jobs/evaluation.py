@@ -44,7 +44,7 @@ import numpy as np
 from .. import __version__
 from .._validation import check_choice, check_int_at_least, check_nonnegative, check_positive
 from ..assembly import assemble
-from ..errors import AccuracyWarning, ParameterError
+from ..errors import AccuracyWarning, ConfigError, ParameterError
 from ..navigate import SimulatedWorld, control_steps, drive
 from ..results.folder import ResultsFolder
 from ..scenario import Scenario, load_scenario
@@ -192,6 +192,56 @@ class EvaluationSpec:
         float
         """
         return self.time_budget * (float(finish_x) - float(start_x)) / float(speed)
+
+    @classmethod
+    def from_file(cls, path: str | Path, **changes: object) -> EvaluationSpec:
+        """A spec from a file, with keyword changes on top.
+
+        Parameters
+        ----------
+        path : str or Path
+            A TOML file whose keys are this class's fields (lists for the sequences), or an
+            earlier ``evaluation.json`` (its ``spec``: the same evaluation again).
+        **changes
+            Fields that replace the file's.
+
+        Returns
+        -------
+        EvaluationSpec
+
+        Raises
+        ------
+        ConfigError
+            The file is missing, not valid TOML or JSON, or has a key that is not a field.
+        ParameterError
+            A value is out of range (named as the field).
+        """
+        import tomllib
+
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as error:
+            raise ConfigError(str(path), "", f"cannot read the spec file ({error.strerror})"
+                              ) from None
+        try:
+            if path.suffix == ".json":
+                data = json.loads(text)
+                data = data.get("spec", data) if isinstance(data, dict) else data
+            else:
+                data = tomllib.loads(text)
+        except (json.JSONDecodeError, tomllib.TOMLDecodeError) as error:
+            raise ConfigError(str(path), "", f"not valid {path.suffix[1:] or 'TOML'}: {error}"
+                              ) from None
+        if not isinstance(data, dict):
+            raise ConfigError(str(path), "", "must be a table of spec fields")
+        names = [item.name for item in dataclasses.fields(cls)]
+        for key in data:
+            if key not in names:
+                raise ConfigError(str(path), key, f"unknown key (valid: {', '.join(names)})")
+        merged = {key: (tuple(value) if isinstance(value, list) else value)
+                  for key, value in {**data, **changes}.items()}
+        return cls(**merged)
 
     def to_dict(self) -> dict[str, object]:
         """The resolved spec, JSON-ready."""
