@@ -244,3 +244,15 @@ def test_a_bad_spec_file_is_named_with_exit_2(tmp_path, capsys):
                  "--out", str(tmp_path / "x")]) == 2
     assert "cannot read the spec file" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("prefix", ["", "tank-"])
+def test_the_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
+    # the shipped clutter scenarios and the evaluation give a start the same time
+    for material in ("conductive", "insulating", "mixed"):
+        scenario = load_scenario(f"{prefix}field-{material}")
+        start_x = scenario.simulation.initial_poses[0][0]
+        assert all(pose[0] == start_x for pose in scenario.simulation.initial_poses)
+        assert scenario.simulation.duration == pytest.approx(EvaluationSpec().duration(
+            speed=scenario.vehicle.speed, start_x=start_x,
+            finish_x=scenario.simulation.finish_x))
