@@ -144,13 +144,15 @@ def test_a_bad_option_is_named_with_exit_2(tmp_path, capsys):
 
 def test_a_stated_turn_rate_limit_reaches_every_navigator_and_nothing_else():
     for name in ("wfi", "clutter", "gap"):
-        shipped = navigator_scenario("insulating", name)
+        unstated = navigator_scenario("insulating", name)
         faster = navigator_scenario("insulating", name, turn_rate_limit=3.0)
         assert faster.vehicle.turn_rate_limit == pytest.approx(3.0)
-        assert shipped.vehicle.turn_rate_limit == pytest.approx(
-            np.pi if name != "gap" else 2 * np.pi)  # the text's scenario, the clutter one
-        assert faster.vehicle.speed == shipped.vehicle.speed
-        assert faster.estimator == shipped.estimator and faster.controller == shipped.controller
+        # unstated: the field scenario's, for the text's navigator too (its own file says π)
+        assert unstated.vehicle.turn_rate_limit == pytest.approx(2 * np.pi)
+        assert faster.vehicle.speed == unstated.vehicle.speed
+        assert faster.estimator == unstated.estimator
+        assert faster.controller == unstated.controller
+    assert load_scenario("field-insulating-wfi").vehicle.turn_rate_limit == pytest.approx(np.pi)
     with pytest.raises(ParameterError, match="turn_rate_limit"):
         navigator_scenario("conductive", "wfi", turn_rate_limit=-1.0)
 
@@ -173,6 +175,7 @@ def test_a_bad_turn_rate_limit_is_named_with_exit_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("scale", ["1m", "tank"])
 def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
+    prefix = "tank-" if scale == "tank" else ""
     for material in ("conductive", "insulating", "mixed"):
         scenario = navigator_scenario(material, "gap", scale)
         assert scenario.estimator.kind == "gap"
@@ -185,13 +188,21 @@ def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
         assert scenario.controller.environment == "conductive"
         assert scenario.controller.calibration is None
         # ... and the baseline is the text's navigator, its own gain sign and calibration
-        text = load_scenario(f"{'tank-' if scale == 'tank' else ''}field-{material}-wfi")
+        text = load_scenario(f"{prefix}field-{material}-wfi")
         assert text.estimator.kind == "wfi"
         assert navigator_scenario(material, "wfi", scale).controller == text.controller
         if material == "mixed":
             assert text.controller.calibration is not None
         else:
             assert text.controller.environment == material
+        # a field scenario that ships the gap navigator ships exactly this one
+        shipped = load_scenario(f"{prefix}field-{material}")
+        if shipped.estimator.kind == "gap":
+            assert shipped.estimator.gap == scenario.estimator.gap
+            assert build_controller(shipped.controller, speed=shipped.vehicle.speed,
+                                    reference=build_reference(shipped.reference)).gains == gains
+            assert shipped.vehicle == scenario.vehicle
+            assert shipped.simulation.control_period == period
 
 
 def test_the_gap_nearness_voltage_marks_the_same_relative_distance_at_both_scales():
@@ -247,10 +258,12 @@ def test_a_bad_spec_file_is_named_with_exit_2(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("prefix", ["", "tank-"])
-def test_the_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
+def test_the_gap_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
     # the shipped clutter scenarios and the evaluation give a start the same time
     for material in ("conductive", "insulating", "mixed"):
         scenario = load_scenario(f"{prefix}field-{material}")
+        if scenario.estimator.kind != "gap":
+            continue
         start_x = scenario.simulation.initial_poses[0][0]
         assert all(pose[0] == start_x for pose in scenario.simulation.initial_poses)
         assert scenario.simulation.duration == pytest.approx(EvaluationSpec().duration(

@@ -24,8 +24,8 @@ the object's material sign. So
 The estimate is ``[ŷ, θ̂] = [0, −γ*]``: the vehicle's heading relative to the free path, with no
 lateral offset, so the static feedback ``u = K_y ŷ + K_θ θ̂`` of any field scenario turns it
 towards the free heading at ``−K_θ γ*`` (its conducting gains: the nearness is
-material-blind; the built-in field scenarios ``field-<case>`` and ``tank-field-<case>``
-close that heading loop at ``K_θ`` of ``−0.5`` per control period,
+material-blind; the evaluation's ``gap`` navigator and the built-in field scenarios that run
+it close that heading loop at ``K_θ`` of ``−0.5`` per control period,
 ``jobs.evaluation.GAP_STEP_GAIN``). ``V₀`` is stated for one ring radius and scaled by the
 assembly as ``1 / radius`` (``[estimator.gap] design_radius``): the image of a scene scaled with
 the ring scales so. The design, its parameters and their measured effect are in

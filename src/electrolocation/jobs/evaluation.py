@@ -5,8 +5,8 @@ For each material case the job draws ``fields`` random fields (``scene.generate`
 builds each one's superposed image model from one shared
 :class:`~electrolocation.field.fast.superposed.SceneLibrary`, and drives every navigator from
 the same seeded starts through it. A navigator is the material case's built-in field scenario
-(``field-<case>``, ``tank-field-<case>``, or the text's WFI version ``…-wfi``) with the
-overrides of :data:`NAVIGATORS`; the scenario's sensor, vehicle speed and control period are
+(the text's experiment ``field-<case>-wfi``, ``tank-field-<case>-wfi``) with the overrides of
+:data:`NAVIGATORS`; the scenario's sensor, vehicle speed and control period are
 kept, and every navigator of a case runs at one turn-rate limit (the spec's, else the field
 scenario's). Each start is simulated for the spec's ``time_budget`` times the straight
 course's time, ``(finish_x − start_x) / speed`` (2.5 by default: the 1 m field scenarios'
@@ -63,21 +63,27 @@ EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 
 #: The navigators by name: the built-in scenario each starts from (``{field}`` is the material
 #: case's ``field-<case>`` or ``tank-field-<case>``) and overrides of its sections
-#: (``docs/navigation.md``, "Navigating clutter").
+#: (``docs/navigation.md``, "Navigating clutter"). All start from the text's field experiment
+#: ``{field}-wfi``, so each is the same navigator whichever one a shipped field scenario runs.
 #:
-#: * ``"wfi"`` — the text's navigator as shipped (``{field}-wfi``): static WFI designed on a
-#:   tunnel, static feedback (the §3.6 gain sign and calibration of the material case): the
-#:   baseline;
+#: * ``"wfi"`` — the text's navigator as shipped: static WFI designed on a tunnel, static
+#:   feedback (the §3.6 gain sign and calibration of the material case): the baseline;
 #: * ``"clutter"`` — the same, with the course governor (``heading_limit``): the heading off
 #:   the course, integrated from the applied commands, is bounded, so no start turns back;
-#: * ``"gap"`` — the field scenario as shipped (``{field}``): the free-heading estimator on the
-#:   ring's rectified nearness profile (``[estimator] kind = "gap"``), the conducting gains (its
-#:   estimate is material-blind) and the heading loop of :data:`GAP_STEP_GAIN`.
+#: * ``"gap"`` — the free-heading estimator on the ring's rectified nearness profile
+#:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind)
+#:   and the heading loop of :data:`GAP_STEP_GAIN` (set by :func:`navigator_scenario`, as it
+#:   depends on the control period): what the field scenarios but ``tank-field-conductive``
+#:   run.
 NAVIGATORS: Mapping[str, tuple[str, Mapping[str, Mapping[str, object]]]] = MappingProxyType({
     "wfi": ("{field}-wfi", MappingProxyType({})),
     "clutter": ("{field}-wfi", MappingProxyType({
         "controller": MappingProxyType({"heading_limit": 1.3})})),
-    "gap": ("{field}", MappingProxyType({})),
+    "gap": ("{field}-wfi", MappingProxyType({
+        "estimator": MappingProxyType({"kind": "gap"}),
+        "controller": MappingProxyType({"environment": "conductive", "calibration": None,
+                                        "poles": None, "k_y": None, "k_theta": None}),
+    })),
 })
 
 #: The ``gap`` navigator's heading gain per control step, ``K_θ · control_period``: its estimate
@@ -433,7 +439,8 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     panel_size : float, optional
         Override of its largest boundary panel, m.
     turn_rate_limit : float, optional
-        Override of its vehicle's turn-rate limit, rad/s.
+        The vehicle's turn-rate limit, rad/s; default the material case's field scenario's
+        (``field-<case>``: 2π rad/s at 1 m, π/2 in the tank), whichever the navigator.
 
     Returns
     -------
@@ -448,12 +455,16 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     for section, changes in overrides.items():
         current = getattr(scenario, section)
         update[section] = current.model_copy(update=dict(changes))
+    if navigator == "gap":
+        pole = GAP_STEP_GAIN / (2.0 * scenario.simulation.control_period)
+        update["controller"] = update["controller"].model_copy(update={"double_pole": pole})
+    if turn_rate_limit is None:  # one limit for every navigator: the field scenario's
+        turn_rate_limit = load_scenario(_field_name(material, scale)).vehicle.turn_rate_limit
     if panel_size is not None:
         update["environment"] = scenario.environment.model_copy(
             update={"panel_size": panel_size})
-    if turn_rate_limit is not None:
-        update["vehicle"] = scenario.vehicle.model_copy(
-            update={"turn_rate_limit": check_positive("turn_rate_limit", turn_rate_limit)})
+    update["vehicle"] = scenario.vehicle.model_copy(
+        update={"turn_rate_limit": check_positive("turn_rate_limit", turn_rate_limit)})
     return scenario.model_copy(update=update)
 
 
@@ -477,11 +488,9 @@ def evaluate(spec: EvaluationSpec, *,
     runs: list[FieldRun] = []
     for material in spec.materials:
         navigators = {}
-        limit = spec.turn_rate_limit
-        if limit is None:  # one limit for every navigator: the field scenario's
-            limit = load_scenario(_field_name(material, spec.scale)).vehicle.turn_rate_limit
         for name in spec.navigators:
-            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size, limit)
+            scenario = navigator_scenario(material, name, spec.scale, spec.panel_size,
+                                          spec.turn_rate_limit)
             design = scenario.model_copy(update={"environment": scenario.estimator.design})
             navigators[name] = (scenario, assemble(design))
         scenario, first = next(iter(navigators.values()))
