@@ -276,7 +276,7 @@ class GapSection(_Section):
                                                  "blocks")
     goal_weight: float = Field(0.05, ge=0, description="weight of the course heading against "
                                                        "the danger")
-    heading_limit: float = Field(1.8, gt=0, lt=3.14159, description="rad: the largest heading "
+    heading_limit: float = Field(2.2, gt=0, lt=3.14159, description="rad: the largest heading "
                                                                    "off the course")
     sector: float = Field(1.6, gt=0, le=3.14159, description="rad: half-width of the candidate "
                                                              "headings")

@@ -45,29 +45,19 @@ def test_every_environment_of_the_issue_is_built_in_and_valid():
             assert scenario.simulation.control_period * scenario.vehicle.speed == 0.0125
 
 
-#: The field scenarios that keep the text's WFI navigator: on its field the clutter navigator
-#: keeps 7.5 mm where the WFI keeps 20.6 mm (docs/navigation.md, "The built-in field scenarios").
-TEXT_NAVIGATOR_FIELDS = ("tank-field-conductive",)
-
-
 @pytest.mark.parametrize("prefix", ["", "tank-"])
 @pytest.mark.parametrize("case", CASES)
-def test_the_field_scenarios_run_the_better_navigator_on_the_text_field(prefix, case):
+def test_the_field_scenarios_run_the_clutter_navigator_on_the_text_field(prefix, case):
     name = f"{prefix}field-{case}"
     shipped = load_scenario(name)
     text = load_scenario(f"{name}-wfi")
-    assert text.estimator.kind == "wfi"
+    assert shipped.estimator.kind == "gap" and text.estimator.kind == "wfi"
+    assert shipped.controller.environment == "conductive"  # material-blind estimate
     # the same field, ring, speed and starts as the text's experiment
     assert shipped.environment == text.environment and shipped.sensor == text.sensor
     assert shipped.vehicle.speed == text.vehicle.speed
     assert shipped.simulation.initial_poses == text.simulation.initial_poses
     assert shipped.simulation.control_period == text.simulation.control_period
-    if name in TEXT_NAVIGATOR_FIELDS:
-        assert shipped.model_copy(update={"name": text.name, "description": text.description}
-                                  ) == text
-    else:
-        assert shipped.estimator.kind == "gap"
-        assert shipped.controller.environment == "conductive"  # material-blind estimate
 
 
 def test_a_scene_environment_needs_an_analytic_design_environment():

@@ -73,8 +73,7 @@ EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 #: * ``"gap"`` — the free-heading estimator on the ring's rectified nearness profile
 #:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind)
 #:   and the heading loop of :data:`GAP_STEP_GAIN` (set by :func:`navigator_scenario`, as it
-#:   depends on the control period): what the field scenarios but ``tank-field-conductive``
-#:   run.
+#:   depends on the control period): what the field scenarios ship.
 NAVIGATORS: Mapping[str, tuple[str, Mapping[str, Mapping[str, object]]]] = MappingProxyType({
     "wfi": ("{field}-wfi", MappingProxyType({})),
     "clutter": ("{field}-wfi", MappingProxyType({
