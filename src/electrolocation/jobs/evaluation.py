@@ -32,6 +32,7 @@ import itertools
 import json
 import os
 import platform
+import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -40,6 +41,11 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 from .. import __version__
 from .._validation import check_choice, check_int_at_least, check_nonnegative, check_positive
@@ -221,8 +227,6 @@ class EvaluationSpec:
         ParameterError
             A value is out of range (named as the field).
         """
-        import tomllib
-
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
