@@ -195,14 +195,14 @@ def test_the_gap_heading_loop_takes_the_stated_fraction_per_control_step(scale):
             assert text.controller.calibration is not None
         else:
             assert text.controller.environment == material
-        # a field scenario that ships the gap navigator ships exactly this one
+        # the shipped field scenario runs exactly this navigator
         shipped = load_scenario(f"{prefix}field-{material}")
-        if shipped.estimator.kind == "gap":
-            assert shipped.estimator.gap == scenario.estimator.gap
-            assert build_controller(shipped.controller, speed=shipped.vehicle.speed,
-                                    reference=build_reference(shipped.reference)).gains == gains
-            assert shipped.vehicle == scenario.vehicle
-            assert shipped.simulation.control_period == period
+        assert shipped.estimator.kind == "gap"
+        assert shipped.estimator.gap == scenario.estimator.gap
+        assert build_controller(shipped.controller, speed=shipped.vehicle.speed,
+                                reference=build_reference(shipped.reference)).gains == gains
+        assert shipped.vehicle == scenario.vehicle
+        assert shipped.simulation.control_period == period
 
 
 def test_the_gap_nearness_voltage_marks_the_same_relative_distance_at_both_scales():
@@ -258,12 +258,10 @@ def test_a_bad_spec_file_is_named_with_exit_2(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("prefix", ["", "tank-"])
-def test_the_gap_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
+def test_the_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
     # the shipped clutter scenarios and the evaluation give a start the same time
     for material in ("conductive", "insulating", "mixed"):
         scenario = load_scenario(f"{prefix}field-{material}")
-        if scenario.estimator.kind != "gap":
-            continue
         start_x = scenario.simulation.initial_poses[0][0]
         assert all(pose[0] == start_x for pose in scenario.simulation.initial_poses)
         assert scenario.simulation.duration == pytest.approx(EvaluationSpec().duration(
