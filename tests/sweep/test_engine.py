@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 
 import pytest
@@ -92,6 +93,15 @@ def test_dead_workers_are_retried_alone_then_given_up(tmp_path, monkeypatch):
     assert outcomes[1].attempts >= 2  # crashed once, then ran
     assert (tmp_path / "1").exists()
     assert len({outcome.worker for outcome in outcomes.values()}) >= 2  # pools restarted
+
+
+def test_every_worker_is_started_before_the_first_cell():
+    # Started on demand, a worker can start while the pool breaks and escape its termination;
+    # shutting the broken pool down then waits for it forever (CPython gh-119592).
+    before = {child.pid for child in multiprocessing.active_children()}
+    with ProcessBackend(2, warm_up=False):
+        started = {child.pid for child in multiprocessing.active_children()} - before
+        assert len(started) == 2
 
 
 @pytest.fixture(autouse=True)

@@ -114,6 +114,11 @@ def _init_worker() -> None:
     _watch_parent()
 
 
+def _started() -> int:
+    """A new pool's first task in each worker: return the worker's pid."""
+    return os.getpid()
+
+
 def _warm() -> int:
     """Import the numerics (in a worker, before the first cell); return the worker's pid."""
     from . import cell
@@ -156,9 +161,25 @@ class ProcessBackend:
         self._pids: set[int] = set()  # workers seen, to stop on an interrupt
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=self.workers,
+        """A pool with every worker started.
+
+        A pool of spawned workers otherwise starts them on demand inside ``submit``. On CPython
+        3.10–3.13 a worker started while the pool is breaking (another worker just died)
+        escapes the executor's termination of its workers, and shutting the broken pool down
+        then waits for it forever (the race that CPython gh-119592's fix closes). One task per
+        worker, submitted before any can finish, starts them all, so no later ``submit``
+        starts one.
+        """
+        pool = ProcessPoolExecutor(max_workers=self.workers,
                                    mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_init_worker)
+        started = [pool.submit(_started) for _ in range(self.workers)]
+        try:
+            self._pids.update(f.result() for f in started)
+        except BrokenProcessPool:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        return pool
 
     def __enter__(self) -> ProcessBackend:
         """Start the pool and (``warm_up``) wait until every worker has imported the numerics.
@@ -166,10 +187,11 @@ class ProcessBackend:
         A pool restarted after a worker died imports them with its first cell.
         """
         self._pool = self._new_pool()
+        warmed: set[int] = set()
         for _ in range(5 if self.warm_up else 0):
-            self._pids.update(f.result() for f in [self._pool.submit(_warm)
-                                                   for _ in range(self.workers)])
-            if len(self._pids) >= self.workers:
+            warmed.update(f.result() for f in [self._pool.submit(_warm)
+                                               for _ in range(self.workers)])
+            if len(warmed) >= self.workers:
                 break
         return self
 
@@ -224,7 +246,13 @@ class ProcessBackend:
 
         while queue or suspects or inflight:
             if self._pool is None:
-                self._pool = self._new_pool()
+                try:
+                    self._pool = self._new_pool()
+                except BrokenProcessPool:
+                    idle_breaks += 1
+                    if idle_breaks >= 3:
+                        raise RuntimeError("the worker pool breaks as soon as it starts") from None
+                    continue
             broken = not fill()
             finished: list[CellOutcome] = []
             if not broken:
