@@ -97,7 +97,8 @@ def test_dead_workers_are_retried_alone_then_given_up(tmp_path, monkeypatch):
 
 def test_every_worker_is_started_before_the_first_cell():
     # Started on demand, a worker can start while the pool breaks and escape its termination;
-    # shutting the broken pool down then waits for it forever (CPython gh-119592).
+    # shutting the broken pool down then waits for it forever (a race of the kind CPython
+    # gh-119592's fix closes for terminate_workers).
     before = {child.pid for child in multiprocessing.active_children()}
     with ProcessBackend(2, warm_up=False):
         started = {child.pid for child in multiprocessing.active_children()} - before

@@ -163,12 +163,12 @@ class ProcessBackend:
     def _new_pool(self) -> ProcessPoolExecutor:
         """A pool with every worker started.
 
-        A pool of spawned workers otherwise starts them on demand inside ``submit``. On CPython
-        3.10–3.13 a worker started while the pool is breaking (another worker just died)
-        escapes the executor's termination of its workers, and shutting the broken pool down
-        then waits for it forever (the race that CPython gh-119592's fix closes). One task per
-        worker, submitted before any can finish, starts them all, so no later ``submit``
-        starts one.
+        A pool of spawned workers otherwise starts them on demand inside ``submit``. In
+        CPython 3.11's executor (read for this) a worker started while the pool is breaking
+        (another worker just died) escapes the termination of the pool's workers, and shutting
+        the broken pool down then waits for it forever: a race of the kind CPython
+        gh-119592's fix closes for ``terminate_workers``. One task per worker, submitted
+        before any can finish, starts them all, so no later ``submit`` starts one.
         """
         pool = ProcessPoolExecutor(max_workers=self.workers,
                                    mp_context=multiprocessing.get_context("spawn"),
