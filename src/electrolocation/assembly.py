@@ -20,6 +20,7 @@ from .control.feedback import (
     insulating_gains,
     real_root_gains,
 )
+from .control.guard import NearestImageGuard
 from .errors import ConfigError
 from .field.analytic import Arena, Tunnel, Wall
 from .field.base import FieldModel
@@ -33,6 +34,7 @@ from .scenario import (
     ControllerSection,
     Environment,
     EstimatorSection,
+    GuardSection,
     ReferenceSection,
     Scenario,
     SensorNoiseSection,
@@ -47,6 +49,7 @@ __all__ = [
     "build_controller",
     "build_design_model",
     "build_estimator",
+    "build_guard",
     "build_model",
     "build_navigation_controller",
     "build_noise",
@@ -86,6 +89,8 @@ class Assembly:
         The navigator's controller (``[controller] kind``; None: the static ``controller``).
     noise : SensorNoise, optional
         The simulation's sensor noise (``[sensor.noise]``; None: off).
+    guard : NearestImageGuard, optional
+        The navigator's command guard (``[controller.guard]``; None: none).
     """
 
     scenario: Scenario
@@ -105,6 +110,8 @@ class Assembly:
     navigation_controller: NavigationController | None = None
     #: The simulation's sensor noise (``[sensor.noise]``; None: off).
     noise: SensorNoise | None = None
+    #: The navigator's command guard (``[controller.guard]``; None: none).
+    guard: NearestImageGuard | None = None
 
     @property
     def steady_state(self) -> object | None:
@@ -127,6 +134,7 @@ class Assembly:
             finish_x=self.scenario.simulation.finish_x,
             noise=self.noise,
             course=self.course,
+            guard=self.guard,
         )
 
     @property
@@ -490,6 +498,75 @@ def build_navigation_controller(section: ControllerSection, *, speed: float,
     return HinfController(design, feedforward=static.feedforward)
 
 
+def guard_reference_voltage(section: EstimatorSection, sensor: RingSensor) -> float:
+    """The guard's feature voltage: the gap estimator's nearness voltage for ``sensor``, V.
+
+    ``[estimator.gap] nearness_voltage · current · design_radius / radius`` (the image of a
+    scene scaled with the ring scales as current / length), whatever the estimator's kind.
+
+    Parameters
+    ----------
+    section : EstimatorSection
+    sensor : RingSensor
+
+    Returns
+    -------
+    float
+    """
+    gap = section.gap
+    return gap.nearness_voltage * sensor.current * gap.design_radius / sensor.radius
+
+
+def build_guard(section: GuardSection, *, sensor: RingSensor, vehicle: Unicycle,
+                reference_voltage: float, progress: bool = False) -> NearestImageGuard:
+    """The nearest-image guard of a ``[controller.guard]`` section.
+
+    Its lookup comes from the disk cache, or is simulated (minutes) and stored there
+    (:func:`~electrolocation.control.lookup.cached_lookup`).
+
+    Parameters
+    ----------
+    section : GuardSection
+    sensor : RingSensor
+    vehicle : Unicycle
+        Speed and turn-rate limit of the arcs.
+    reference_voltage : float
+        The features' voltage, V (:func:`guard_reference_voltage`).
+    progress : bool, default False
+        Show a bar while a lookup is simulated.
+
+    Returns
+    -------
+    NearestImageGuard
+    """
+    from .control.lookup import LookupSpec, cached_lookup
+
+    scale = sensor.radius / section.design_radius
+    spec = LookupSpec(scale=section.design_scale, materials=section.design_materials,
+                      seed=section.design_seed, fields=section.design_fields,
+                      poses=section.poses).scaled(scale)
+    bars = []
+
+    def start_bar(fields: int) -> None:
+        if progress:
+            from tqdm.auto import tqdm
+
+            bars.append(tqdm(total=fields, unit="field",
+                             desc=f"guard lookup ({spec.scale}, {spec.materials})"))
+
+    try:
+        lookup = cached_lookup(spec, sensor, reference_voltage, on_build=start_bar,
+                               on_field=lambda seed: [bar.update() for bar in bars])
+    finally:
+        for bar in bars:
+            bar.close()
+    return NearestImageGuard(lookup, ring_radius=sensor.radius, speed=vehicle.speed,
+                             turn_rate_limit=vehicle.turn_rate_limit,
+                             horizon=section.horizon * scale,
+                             clearance=section.clearance * scale, gain=section.gain * scale,
+                             rates=section.rates, neighbours=section.neighbours)
+
+
 def assemble(scenario: Scenario, *, progress: bool = False) -> Assembly:
     """Build sensor, model, reference, design, estimator, controller and vehicle.
 
@@ -560,9 +637,14 @@ def assemble(scenario: Scenario, *, progress: bool = False) -> Assembly:
         operating_point=wfi_design.operating_point, speed=speed, noise=noise, seed=seed)
     navigation_controller = build_navigation_controller(scenario.controller, speed=speed,
                                                         static=controller)
+    guard = None
+    if scenario.controller.guard is not None:
+        guard = build_guard(scenario.controller.guard, sensor=sensor, vehicle=vehicle,
+                            reference_voltage=guard_reference_voltage(est, sensor),
+                            progress=progress)
     return Assembly(
         scenario=scenario, sensor=sensor, model=model, reference=reference, design=wfi_design,
         estimator=estimator, controller=controller, vehicle=vehicle, poles=poles,
         design_model=design_model, navigation_estimator=navigation_estimator,
-        navigation_controller=navigation_controller, noise=noise,
+        navigation_controller=navigation_controller, noise=noise, guard=guard,
     )

@@ -319,6 +319,46 @@ class EstimatorSection(_Section):
 DEFAULT_DOUBLE_POLE = -1.75
 
 
+class GuardSection(_Section):
+    """The nearest-image guard on the commands (``[controller.guard]``).
+
+    Lengths are stated for a ring of ``design_radius`` and scaled with the ring
+    (``length · radius / design_radius``), as the gap estimator's nearness voltage is, and so
+    is the lookup's grid (:class:`~electrolocation.control.lookup.LookupSpec`, whose lengths
+    are stated for the 7.5 cm ring); the lookup is simulated on random fields of
+    ``design_scale`` and ``design_materials`` (:mod:`electrolocation.control.lookup`).
+    ``docs/navigation.md`` ("The nearest-image guard") says where each value comes from.
+    """
+
+    kind: Literal["nearest-image"] = Field(
+        "nearest-image", description="the distance field of the nearest stored image "
+                                     "(control.guard.NearestImageGuard)")
+    design_scale: Literal["1m", "tank"] = Field("1m", description="the lookup's random fields")
+    design_materials: Literal["conductive", "insulating", "mixed"] = Field(
+        "conductive", description="the lookup's material case")
+    design_seed: int = Field(1000, ge=0, description="seed of the lookup's first field (the "
+                                                     "evaluation's fields start at 0)")
+    design_fields: int = Field(20, ge=1, description="random fields the lookup is drawn from")
+    poses: int = Field(1500, ge=1, description="simulated poses per field")
+    design_radius: float = Field(0.075, gt=0, description="m: the ring radius the lengths "
+                                                          "below are stated for")
+    horizon: float = Field(0.15, gt=0, description="m: travel over which a command is held "
+                                                   "for the check")
+    clearance: float = Field(0.01, ge=0, description="m: clearance an arc must keep")
+    gain: float = Field(0.005, ge=0, description="m: how much more clearance an alternative "
+                                                 "must give to override")
+    rates: int = Field(21, ge=3, description="alternative rates over the turn-rate limit (odd)")
+    neighbours: int = Field(1, ge=1, description="nearest stored images consulted (their "
+                                                 "fields' minimum)")
+
+    @field_validator("rates")
+    @classmethod
+    def _odd(cls, value: int) -> int:
+        if value % 2 == 0:
+            raise ValueError("rates must be odd (straight ahead is one of them)")
+        return value
+
+
 class ControllerSection(_Section):
     """Gains from a double pole (the text's real-root rule), a pole pair, or given directly.
 
@@ -361,6 +401,9 @@ class ControllerSection(_Section):
                                                       "beyond the limit")
     return_margin: float = Field(0.2, ge=0, description="rad: added to the excess on the way "
                                                         "back")
+    guard: GuardSection | None = Field(
+        None, description="check every command against the nearest stored image's distance "
+                          "field ([controller.guard]); default: none")
 
     @field_validator("poles")
     @classmethod

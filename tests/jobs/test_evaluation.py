@@ -267,3 +267,32 @@ def test_the_field_scenarios_run_as_long_as_the_evaluation_budget(prefix):
         assert scenario.simulation.duration == pytest.approx(EvaluationSpec().duration(
             speed=scenario.vehicle.speed, start_x=start_x,
             finish_x=scenario.simulation.finish_x))
+
+
+@pytest.mark.parametrize("scale", ["1m", "tank"])
+def test_the_guarded_navigator_is_the_gap_navigator_with_a_guard_of_its_own_case(scale):
+    for material in ("conductive", "insulating", "mixed"):
+        gap = navigator_scenario(material, "gap", scale)
+        guarded = navigator_scenario(material, "guarded", scale)
+        assert guarded.estimator == gap.estimator
+        assert guarded.vehicle == gap.vehicle
+        assert guarded.controller.model_copy(update={"guard": None}) == gap.controller
+        guard = guarded.controller.guard
+        # its lookup: the case's own scale and material case, on the design seeds (1000 on),
+        # which the evaluation's fields (0 on, fewer than 1000 by default) never reach
+        assert (guard.design_scale, guard.design_materials) == (scale, material)
+        assert guard.design_seed >= 1000 > EvaluationSpec().seed + EvaluationSpec().fields
+
+
+def test_a_bad_guard_section_is_named(tmp_path):
+    from electrolocation.errors import ConfigError
+    from electrolocation.scenario import dump_scenario
+
+    text = dump_scenario(load_scenario("field-conductive"))
+    for line, key in (("rates = 20", "controller.guard.rates"),
+                      ("horizon = -0.1", "controller.guard.horizon"),
+                      ("design_scale = \"2m\"", "controller.guard.design_scale")):
+        path = tmp_path / "guarded.toml"
+        path.write_text(text + f"\n[controller.guard]\n{line}\n")
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            load_scenario(path)

@@ -47,7 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--navigator", type=_names, metavar="LIST",
                         dest="navigators",
                         help="comma-separated navigators: wfi (the tunnel-designed baseline), "
-                             "clutter, gap (default wfi,clutter)")
+                             "clutter, gap, guarded (gap with the nearest-image guard; its "
+                             "lookup is simulated once, minutes, and cached) "
+                             "(default wfi,clutter)")
     parser.add_argument("--scale", help="1m (default) or tank")
     parser.add_argument("--starts", type=int, metavar="K",
                         help="seeded starts per field (default 5)")
@@ -117,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
               delay=1.0) as bar:
         record = run_evaluation(
             spec, args.out, overwrite=args.overwrite, figures=not args.no_figures,
+            progress=not args.quiet,
             on_field=lambda material, seed: (bar.set_postfix_str(f"{material} {seed}"),
                                              bar.update(1)))
     if args.json:

@@ -53,7 +53,7 @@ from ..assembly import assemble
 from ..errors import AccuracyWarning, ConfigError, ParameterError
 from ..navigate import SimulatedWorld, control_steps, drive
 from ..results.folder import ResultsFolder
-from ..scenario import Scenario, load_scenario
+from ..scenario import GuardSection, Scenario, load_scenario
 from ..scene.generate import MATERIAL_CASES, SCALES, generate_scene
 
 __all__ = ["EVALUATION_FILES", "GAP_STEP_GAIN", "NAVIGATORS", "SUCCESS_CLEARANCE",
@@ -79,12 +79,21 @@ EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 #: * ``"gap"`` — the free-heading estimator on the ring's rectified nearness profile
 #:   (``[estimator] kind = "gap"``), with the conducting gains (its estimate is material-blind)
 #:   and the heading loop of :data:`GAP_STEP_GAIN` (set by :func:`navigator_scenario`, as it
-#:   depends on the control period): what the field scenarios ship.
+#:   depends on the control period): what the field scenarios ship;
+#: * ``"guarded"`` — ``"gap"`` with the nearest-image guard on its commands
+#:   (``[controller.guard]``, :class:`~electrolocation.control.guard.NearestImageGuard`), its
+#:   lookup simulated on design fields of the case's scale and material case (seeds 1000 on,
+#:   disjoint from the evaluation's; set by :func:`navigator_scenario`).
 NAVIGATORS: Mapping[str, tuple[str, Mapping[str, Mapping[str, object]]]] = MappingProxyType({
     "wfi": ("{field}-wfi", MappingProxyType({})),
     "clutter": ("{field}-wfi", MappingProxyType({
         "controller": MappingProxyType({"heading_limit": 1.3})})),
     "gap": ("{field}-wfi", MappingProxyType({
+        "estimator": MappingProxyType({"kind": "gap"}),
+        "controller": MappingProxyType({"environment": "conductive", "calibration": None,
+                                        "poles": None, "k_y": None, "k_theta": None}),
+    })),
+    "guarded": ("{field}-wfi", MappingProxyType({
         "estimator": MappingProxyType({"kind": "gap"}),
         "controller": MappingProxyType({"environment": "conductive", "calibration": None,
                                         "poles": None, "k_y": None, "k_theta": None}),
@@ -458,9 +467,12 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
     for section, changes in overrides.items():
         current = getattr(scenario, section)
         update[section] = current.model_copy(update=dict(changes))
-    if navigator == "gap":
+    if navigator in ("gap", "guarded"):
         pole = GAP_STEP_GAIN / (2.0 * scenario.simulation.control_period)
         update["controller"] = update["controller"].model_copy(update={"double_pole": pole})
+    if navigator == "guarded":
+        guard = GuardSection(design_scale=scale, design_materials=material)
+        update["controller"] = update["controller"].model_copy(update={"guard": guard})
     if turn_rate_limit is None:  # one limit for every navigator: the field scenario's
         turn_rate_limit = load_scenario(_field_name(material, scale)).vehicle.turn_rate_limit
     if panel_size is not None:
@@ -472,7 +484,8 @@ def navigator_scenario(material: str, navigator: str, scale: str = "1m",
 
 
 def evaluate(spec: EvaluationSpec, *,
-             on_field: Callable[[str, int], None] | None = None) -> list[FieldRun]:
+             on_field: Callable[[str, int], None] | None = None,
+             progress: bool = False) -> list[FieldRun]:
     """Run every navigator on every seeded field of every material case.
 
     Parameters
@@ -481,6 +494,9 @@ def evaluate(spec: EvaluationSpec, *,
         What to run.
     on_field : callable, optional
         Called as ``on_field(material, seed)`` after each field (a progress bar's update).
+    progress : bool, default False
+        Show a bar while a navigator is assembled slowly (the ``guarded`` navigator's lookup,
+        simulated once per scale and material case, then cached).
 
     Returns
     -------
@@ -495,7 +511,7 @@ def evaluate(spec: EvaluationSpec, *,
             scenario = navigator_scenario(material, name, spec.scale, spec.panel_size,
                                           spec.turn_rate_limit)
             design = scenario.model_copy(update={"environment": scenario.estimator.design})
-            navigators[name] = (scenario, assemble(design))
+            navigators[name] = (scenario, assemble(design, progress=progress))
         scenario, first = next(iter(navigators.values()))
         env, sim = scenario.environment, scenario.simulation
         bem = {"dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth}
@@ -566,7 +582,7 @@ def _failures(runs: Sequence[FieldRun], spec: EvaluationSpec, most: int = 6) -> 
 
 def run_evaluation(spec: EvaluationSpec, out: Path | str, *, overwrite: bool = False,
                    on_field: Callable[[str, int], None] | None = None,
-                   figures: bool = True) -> dict[str, object]:
+                   figures: bool = True, progress: bool = False) -> dict[str, object]:
     """Evaluate and write ``out/evaluation.json``, ``out/evaluation.png`` and the manifest.
 
     Parameters
@@ -581,6 +597,8 @@ def run_evaluation(spec: EvaluationSpec, out: Path | str, *, overwrite: bool = F
         Progress callback (see :func:`evaluate`).
     figures : bool, default True
         Write the figure.
+    progress : bool, default False
+        See :func:`evaluate`.
 
     Returns
     -------
@@ -589,7 +607,7 @@ def run_evaluation(spec: EvaluationSpec, out: Path | str, *, overwrite: bool = F
     """
     folder = ResultsFolder(out, overwrite=overwrite, owned=EVALUATION_FILES)
     start = time.perf_counter()
-    runs = evaluate(spec, on_field=on_field)
+    runs = evaluate(spec, on_field=on_field, progress=progress)
     record = evaluation_record(runs, spec, elapsed=time.perf_counter() - start)
     folder.write_text("evaluation.json", json.dumps(record, indent=2))
     if figures:

@@ -14,6 +14,7 @@ import numpy as np
 
 from .._validation import as_finite_array, check_positive, check_real
 from ..control.course import CourseGovernor
+from ..control.guard import NearestImageGuard
 from ..field.base import FieldModel
 from ..noise import SensorNoise
 from ..sensor import RingSensor
@@ -56,6 +57,9 @@ class ClosedLoop:
         a run repeats exactly.
     course : CourseGovernor, optional
         The navigator's bound on the heading off the course (``[controller] heading_limit``).
+    guard : NearestImageGuard, optional
+        The navigator's check of each command against the image's nearest stored distance
+        field (``[controller.guard]``).
     """
 
     model: FieldModel
@@ -68,6 +72,7 @@ class ClosedLoop:
     finish_x: float | None = None
     noise: SensorNoise | None = None
     course: CourseGovernor | None = None
+    guard: NearestImageGuard | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -79,7 +84,8 @@ class ClosedLoop:
     @property
     def navigator(self) -> Navigator:
         """A navigator of this loop's estimator, controller and vehicle."""
-        return Navigator(self.estimator, self.controller, self.vehicle, course=self.course)
+        return Navigator(self.estimator, self.controller, self.vehicle, course=self.course,
+                         guard=self.guard)
 
     def simulate(
         self,

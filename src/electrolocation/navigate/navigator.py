@@ -13,6 +13,7 @@ import numpy as np
 
 from .._validation import check_choice, check_int_at_least, check_positive
 from ..control.course import CourseGovernor
+from ..control.guard import NearestImageGuard
 from ..errors import ParameterError
 from ..vehicle import Unicycle
 from ..wfi import Estimator as WfiEstimator
@@ -109,6 +110,11 @@ class Navigator:
         Bound each trajectory's heading off its course, the integral of the commands it
         applied (:attr:`course_headings`), on every new command before the vehicle's limit
         (:class:`~electrolocation.control.course.CourseGovernor`); default: no bound.
+    guard : NearestImageGuard, optional
+        Check every new command against the distance field of the stored image nearest to
+        the reading, and override one whose arc comes too close
+        (:class:`~electrolocation.control.guard.NearestImageGuard`); applied after the
+        controller, before the course governor and the vehicle's limit; default: none.
 
     Examples
     --------
@@ -119,7 +125,8 @@ class Navigator:
 
     def __init__(self, estimator: Estimator | WfiEstimator, controller: Controller,
                  vehicle: Unicycle, *, on_invalid: str = "hold",
-                 course: CourseGovernor | None = None) -> None:
+                 course: CourseGovernor | None = None,
+                 guard: NearestImageGuard | None = None) -> None:
         if isinstance(estimator, WfiEstimator):
             estimator = StaticEstimator(estimator)
         for name, value, protocol in (("estimator", estimator, Estimator),
@@ -137,6 +144,9 @@ class Navigator:
         if course is not None and not isinstance(course, CourseGovernor):
             raise ParameterError("course", type(course).__name__, "must be a CourseGovernor")
         self.course = course
+        if guard is not None and not isinstance(guard, NearestImageGuard):
+            raise ParameterError("guard", type(guard).__name__, "must be a NearestImageGuard")
+        self.guard = guard
         self._commands = np.zeros(0)
         self._headings = np.zeros(0)
         self._estimates = np.zeros((0, 2))
@@ -250,6 +260,8 @@ class Navigator:
                 images[use], dt=dt, index=chosen, previous_commands=self._commands[chosen])
             self._estimates[chosen] = estimates
             wanted = self.controller.command(estimates, dt=dt, index=chosen)
+            if self.guard is not None:
+                wanted = self.guard.apply(wanted, images[use])
             if self.course is not None:
                 wanted = self.course.apply(wanted, self._headings[chosen])
             commands[use] = self.vehicle.limit(wanted)
@@ -259,4 +271,5 @@ class Navigator:
     def __repr__(self) -> str:
         return (f"Navigator({self.estimator!r}, {self.controller!r}, "
                 f"turn_rate_limit={self.vehicle.turn_rate_limit:g}, "
-                f"on_invalid={self.on_invalid!r}, course={self.course!r})")
+                f"on_invalid={self.on_invalid!r}, course={self.course!r}, "
+                f"guard={self.guard!r})")

@@ -34,8 +34,8 @@ from .build import FastSettings, Table
 from .discs import DiscTable
 from .tree import CellTree
 
-__all__ = ["CACHE_ENV", "FORMAT", "cache_directory", "cache_path", "load_table", "model_key",
-           "save_table"]
+__all__ = ["CACHE_ENV", "FORMAT", "array_checksum", "cache_directory", "cache_path",
+           "load_arrays", "load_table", "model_key", "save_arrays", "save_table"]
 
 #: Environment variable that overrides the cache directory.
 CACHE_ENV = "ELECTROLOCATION_CACHE"
@@ -151,7 +151,18 @@ def _arrays(table: Table) -> dict[str, np.ndarray]:
     return arrays
 
 
-def _checksum(arrays: dict[str, np.ndarray]) -> str:
+def array_checksum(arrays: dict[str, np.ndarray]) -> str:
+    """A SHA-256 over named arrays: their names, dtypes, shapes and bytes.
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
     digest = hashlib.sha256()
     for name in sorted(arrays):
         value = np.ascontiguousarray(arrays[name])
@@ -159,6 +170,77 @@ def _checksum(arrays: dict[str, np.ndarray]) -> str:
         digest.update(str((value.dtype.str, value.shape)).encode())
         digest.update(value.tobytes())
     return digest.hexdigest()
+
+
+def save_arrays(path: str | os.PathLike, header: dict, arrays: dict[str, np.ndarray], *,
+                compressed: bool = False) -> Path:
+    """Write ``header`` (JSON, with the arrays' checksum added) and ``arrays`` to an ``.npz``.
+
+    The file is written to a temporary name in the same directory and moved into place with
+    ``os.replace``, so a reader never sees half a file; the directory is created.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination file.
+    header : dict
+        JSON-serialisable facts (the key, the format …); ``checksum`` is added.
+    arrays : dict of str to ndarray
+    compressed : bool, default False
+        ``np.savez_compressed`` instead of ``np.savez``.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    header = {**header, "checksum": array_checksum(arrays)}
+    handle, temporary = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=path.parent)
+    write = np.savez_compressed if compressed else np.savez
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            write(stream, header=np.array(json.dumps(header, default=repr)), **arrays)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_arrays(path: str | os.PathLike, key: str, format: int
+                ) -> tuple[dict, dict[str, np.ndarray]] | None:
+    """Read what :func:`save_arrays` wrote, or ``None`` unless it is whole and of ``key``.
+
+    Parameters
+    ----------
+    path : path-like
+    key : str
+        The header's ``key`` must be this.
+    format : int
+        The header's ``format`` must be this.
+
+    Returns
+    -------
+    tuple of (dict, dict of str to ndarray) or None
+        The header and the arrays; None for a missing, unreadable, foreign or stale file, or
+        one whose arrays do not match their checksum.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            header = json.loads(str(data["header"]))
+            arrays = {name: data[name] for name in data.files if name != "header"}
+    except Exception:  # any unreadable file is a miss
+        return None
+    if header.get("key") != key or header.get("format") != format:
+        return None
+    if header.get("checksum") != array_checksum(arrays):
+        return None
+    return header, arrays
 
 
 def save_table(path: str | os.PathLike, key: str, table: Table, metadata: dict) -> Path:
@@ -179,19 +261,7 @@ def save_table(path: str | os.PathLike, key: str, table: Table, metadata: dict) 
     pathlib.Path
         The file written.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = _arrays(table)
-    header = {"key": key, "format": FORMAT, "checksum": _checksum(arrays), **metadata}
-    handle, temporary = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, header=np.array(json.dumps(header, default=repr)), **arrays)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return save_arrays(path, {"key": key, "format": FORMAT, **metadata}, _arrays(table))
 
 
 def load_table(path: str | os.PathLike, key: str) -> tuple[Table, dict] | None:
@@ -209,17 +279,11 @@ def load_table(path: str | os.PathLike, key: str) -> tuple[Table, dict] | None:
     tuple of (Table, dict) or None
         The table and the stored metadata.
     """
-    path = Path(path)
-    if not path.is_file():
+    found = load_arrays(path, key, FORMAT)
+    if found is None:
         return None
+    header, arrays = found
     try:
-        with np.load(path, allow_pickle=False) as data:
-            header = json.loads(str(data["header"]))
-            arrays = {name: data[name] for name in data.files if name != "header"}
-        if header.get("key") != key or header.get("format") != FORMAT:
-            return None
-        if header.get("checksum") != _checksum(arrays):
-            return None
         tree = CellTree(**{name: arrays[f"tree_{name}"] for name in _TREE})
         collars = tuple(
             CellTree(**{name: arrays[f"collar{number}_{name}"] for name in _TREE})
