@@ -21,9 +21,10 @@ from electrolocation.errors import ParameterError
 from electrolocation.scene.generate import generate_scene
 from electrolocation.sensor import RingSensor
 
-SENSOR = RingSensor(radius=0.0375)
-VOLTS = 6e-5
-TINY = LookupSpec(scale="tank", materials="conductive", fields=1, poses=12).scaled(0.5)
+SENSOR = RingSensor(radius=0.075)
+VOLTS = 3e-5
+# the evaluation tests' coarse panels (their disc tables are shared through the cache)
+TINY = LookupSpec(scale="1m", materials="conductive", fields=1, poses=12, panel_size=0.04)
 
 
 def test_signed_distance_of_a_disc_is_the_radial_distance():
@@ -45,9 +46,9 @@ def tiny():
 def test_a_built_lookup_holds_each_pose_s_true_clearance(tiny):
     assert tiny.size == 12 and tiny.receptors == SENSOR.receptors
     assert tiny.grid.shape == TINY.grid.shape
-    np.testing.assert_allclose(tiny.grid.x[[0, -1]], [-0.05, 0.175], atol=1e-12)
+    np.testing.assert_allclose(tiny.grid.x[[0, -1]], [-0.10, 0.35], atol=1e-12)
     # the poses, drawn again from the field's seed as the module docstring says
-    drawn = generate_scene("field", seed=TINY.seed, scale="tank", radius_step=0.01)
+    drawn = generate_scene("field", seed=TINY.seed, scale="1m", radius_step=0.01)
     obstacles = shapely.union_all([o.geometry for o in drawn.scene().obstacles])
     rng = np.random.default_rng(TINY.seed)
     poses = []
@@ -109,14 +110,16 @@ def test_the_cache_builds_once_and_never_serves_a_damaged_or_foreign_file(tmp_pa
 
 def test_the_key_follows_what_the_lookup_depends_on():
     key = lookup_key(TINY, SENSOR, VOLTS)
-    assert key == lookup_key(LookupSpec(scale="tank", materials="conductive", fields=1,
-                                        poses=12).scaled(0.5), SENSOR, VOLTS)
+    assert key == lookup_key(LookupSpec(scale="1m", materials="conductive", fields=1,
+                                        poses=12, panel_size=0.04).scaled(1.0), SENSOR, VOLTS)
     others = [lookup_key(TINY.scaled(1.01), SENSOR, VOLTS),
-              lookup_key(LookupSpec(scale="tank", materials="insulating", fields=1,
-                                    poses=12).scaled(0.5), SENSOR, VOLTS),
+              lookup_key(LookupSpec(scale="1m", materials="insulating", fields=1,
+                                    poses=12, panel_size=0.04), SENSOR, VOLTS),
+              lookup_key(LookupSpec(scale="1m", materials="conductive", fields=1, poses=12),
+                         SENSOR, VOLTS),  # the field scenario's panels
               lookup_key(TINY, RingSensor(radius=0.05), VOLTS),
               lookup_key(TINY, SENSOR, 2 * VOLTS)]
-    assert len({key, *others}) == 5
+    assert len({key, *others}) == 6
 
 
 @pytest.mark.parametrize(("name", "changes"), [

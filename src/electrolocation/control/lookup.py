@@ -70,6 +70,9 @@ class LookupSpec:
         Standard deviation of the poses' headings about the course, rad.
     margin : float
         Smallest clearance of a pose's ring, m.
+    panel_size : float, optional
+        Override of the scene model's largest boundary panel, m (default: the built-in field
+        scenario's, as the evaluation; coarser is faster and less exact).
     """
 
     scale: str
@@ -84,6 +87,7 @@ class LookupSpec:
     clip: tuple[float, float] = (-0.05, 0.30)
     heading_spread: float = 0.8
     margin: float = 0.002
+    panel_size: float | None = None
 
     def __post_init__(self) -> None:
         from ..scene.generate import MATERIAL_CASES, SCALES
@@ -101,6 +105,9 @@ class LookupSpec:
         if not (np.isfinite(low) and np.isfinite(high) and high > low):
             raise ParameterError("clip", self.clip, "must be (low, high) with high > low")
         object.__setattr__(self, "clip", (low, high))
+        if self.panel_size is not None:
+            object.__setattr__(self, "panel_size", check_positive("panel_size",
+                                                                  self.panel_size))
 
     def scaled(self, factor: float) -> LookupSpec:
         """The same spec with every length (grid, clip, margin) times ``factor``.
@@ -156,14 +163,14 @@ def signed_distance(geometry, points: np.ndarray) -> np.ndarray:
     return distance.reshape(points.shape[:-1])
 
 
-def _scene_settings(scale: str) -> tuple[dict, tuple | None]:
+def _scene_settings(spec: LookupSpec) -> tuple[dict, tuple | None]:
     """The evaluation's scene-model settings: the built-in field scenario's environment."""
     from ..scenario import load_scenario
 
-    name = f"{'tank-' if scale == 'tank' else ''}field-conductive-wfi"
+    name = f"{'tank-' if spec.scale == 'tank' else ''}field-conductive-wfi"
     env = load_scenario(name).environment
-    return ({"dimension": env.dimension, "panel_size": env.panel_size, "depth": env.depth},
-            env.region)
+    panel = env.panel_size if spec.panel_size is None else spec.panel_size
+    return {"dimension": env.dimension, "panel_size": panel, "depth": env.depth}, env.region
 
 
 def build_lookup(spec: LookupSpec, sensor: RingSensor, reference_voltage: float, *,
@@ -195,7 +202,7 @@ def build_lookup(spec: LookupSpec, sensor: RingSensor, reference_voltage: float,
 
     grid = spec.grid
     cells = grid.points
-    bem, region = _scene_settings(spec.scale)
+    bem, region = _scene_settings(spec)
     library = None
     features, fields = [], []
     for seed in range(spec.seed, spec.seed + spec.fields):
@@ -249,9 +256,11 @@ def lookup_key(spec: LookupSpec, sensor: RingSensor, reference_voltage: float) -
     -------
     str
     """
-    bem, region = _scene_settings(spec.scale)
+    bem, region = _scene_settings(spec)
+    # the panel size enters as the one the scene model uses (in "bem"), given or not
+    fields = {key: value for key, value in asdict(spec).items() if key != "panel_size"}
     document = {
-        "format": LOOKUP_FORMAT, "version": __version__, "spec": asdict(spec),
+        "format": LOOKUP_FORMAT, "version": __version__, "spec": fields,
         "sensor": [int(sensor.receptors), float(sensor.radius), float(sensor.current)],
         "reference_voltage": float(reference_voltage), "bem": bem,
         "region": None if region is None else [float(v) for v in region],
