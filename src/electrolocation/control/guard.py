@@ -330,8 +330,12 @@ class NearestImageGuard:
         """
         rates = np.clip(np.asarray(rates, dtype=float), -self.turn_rate_limit,
                         self.turn_rate_limit)
-        arcs = arc_points(rates, speed=self.speed, horizon=self.horizon, points=self.points)
-        rows, count = rates.shape
+        return self._clearance(fields, arc_points(rates, speed=self.speed,
+                                                  horizon=self.horizon, points=self.points))
+
+    def _clearance(self, fields: np.ndarray, arcs: np.ndarray) -> np.ndarray:
+        """:meth:`arc_clearance` of arcs already drawn: ``arcs`` of shape ``(K, R, points, 2)``."""
+        rows, count = arcs.shape[:2]
         values = self.lookup.grid.sample(fields, arcs.reshape(rows, count * self.points, 2))
         return values.reshape(rows, count, self.points).min(axis=-1) - self.ring_radius
 
@@ -364,8 +368,8 @@ class NearestImageGuard:
         check = np.flatnonzero(own < self.clearance)
         if check.size == 0:
             return out
-        every = self.arc_clearance(fields[check], np.broadcast_to(
-            self.rates, (check.size, self.rates.size)))
+        every = self._clearance(fields[check],
+                                np.broadcast_to(self._arcs, (check.size, *self._arcs.shape)))
         better = every.max(axis=1) > own[check] + self.gain
         safe = every >= self.clearance
         distance = np.abs(self.rates[None, :] - wanted[check, None])

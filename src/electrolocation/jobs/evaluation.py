@@ -67,6 +67,13 @@ UTURN_DISTANCE = 0.3
 #: What ``evaluate`` writes (besides the manifest).
 EVALUATION_FILES = ("evaluation.json", "evaluation.png")
 
+# the overrides of the gap navigator, guarded or not
+_GAP = MappingProxyType({
+    "estimator": MappingProxyType({"kind": "gap"}),
+    "controller": MappingProxyType({"environment": "conductive", "calibration": None,
+                                    "poles": None, "k_y": None, "k_theta": None}),
+})
+
 #: The navigators by name: the built-in scenario each starts from (``{field}`` is the material
 #: case's ``field-<case>`` or ``tank-field-<case>``) and overrides of its sections
 #: (``docs/navigation.md``, "Navigating clutter"). All start from the text's field experiment
@@ -88,16 +95,8 @@ NAVIGATORS: Mapping[str, tuple[str, Mapping[str, Mapping[str, object]]]] = Mappi
     "wfi": ("{field}-wfi", MappingProxyType({})),
     "clutter": ("{field}-wfi", MappingProxyType({
         "controller": MappingProxyType({"heading_limit": 1.3})})),
-    "gap": ("{field}-wfi", MappingProxyType({
-        "estimator": MappingProxyType({"kind": "gap"}),
-        "controller": MappingProxyType({"environment": "conductive", "calibration": None,
-                                        "poles": None, "k_y": None, "k_theta": None}),
-    })),
-    "guarded": ("{field}-wfi", MappingProxyType({
-        "estimator": MappingProxyType({"kind": "gap"}),
-        "controller": MappingProxyType({"environment": "conductive", "calibration": None,
-                                        "poles": None, "k_y": None, "k_theta": None}),
-    })),
+    "gap": ("{field}-wfi", _GAP),
+    "guarded": ("{field}-wfi", _GAP),  # the guard is added by navigator_scenario
 })
 
 #: The ``gap`` navigator's heading gain per control step, ``K_θ · control_period``: its estimate
